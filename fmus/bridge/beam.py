@@ -1,0 +1,165 @@
+"""Simply supported Euler-Bernoulli beam by modal superposition (MODEL.md section 2).
+
+Modes ``phi_k = sin(k pi x / L)``, modal mass ``mu L / 2``. Contacts load the
+beam with a vertical force ``Fz`` (>= 0 pushes down) and a moment ``My`` about
+the contact centre, and read back the deflection, slope and their total rates
+at the moving contact point.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common.errors import ModelError
+from ..common.newmark import Newmark
+
+
+@dataclass(frozen=True, slots=True)
+class PointKinematics:
+    w: float
+    slope: float
+    w_rate: float
+    slope_rate: float
+
+
+class ModalBeam:
+    """Modal properties and shape functions of the simply supported beam."""
+
+    def __init__(
+        self,
+        length: float = 25.0,
+        E: float = 27.5e9,
+        I: float = 0.12,
+        A: float = 2.0,
+        rho: float = 2400.0,
+        n_modes: int = 5,
+        damping_ratio: float = 0.02,
+    ):
+        for name, value in (("length", length), ("E", E), ("I", I), ("A", A), ("rho", rho)):
+            if not (np.isfinite(value) and value > 0):
+                raise ModelError(f"{name} must be > 0, got {value!r}")
+        if int(n_modes) != n_modes or n_modes < 1:
+            raise ModelError(f"n_modes must be a positive integer, got {n_modes!r}")
+        if not (np.isfinite(damping_ratio) and 0 <= damping_ratio < 1):
+            raise ModelError(f"damping_ratio must be in [0, 1), got {damping_ratio!r}")
+        self.length = float(length)
+        self.EI = float(E) * float(I)
+        self.mu = float(rho) * float(A)
+        self.n_modes = int(n_modes)
+        self.damping_ratio = float(damping_ratio)
+        self.k = np.arange(1, self.n_modes + 1, dtype=float)
+        self.wavenumber = self.k * np.pi / self.length
+        self.omega = self.wavenumber**2 * np.sqrt(self.EI / self.mu)
+        self.modal_mass = np.full(self.n_modes, 0.5 * self.mu * self.length)
+        self.modal_damping = 2.0 * self.damping_ratio * self.omega * self.modal_mass
+        self.modal_stiffness = self.omega**2 * self.modal_mass
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        return self.omega / (2.0 * np.pi)
+
+    def static_midspan_deflection(self, P: float) -> float:
+        """Truncated-series deflection at midspan under ``P`` at midspan (down negative)."""
+        phi = self.shapes(0.5 * self.length)[0]
+        return float(-(P * phi * phi / self.modal_stiffness).sum())
+
+    def shapes(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``phi_k``, ``phi_k'``, ``phi_k''`` at ``x`` (scalar: shape (m,); array: (n, m)).
+
+        The series is evaluated wherever asked, also just outside ``[0, L]``, so
+        that a footprint straddling a support keeps a first-order patch (MODEL.md
+        section 8).
+        """
+        arg = np.multiply.outer(x, self.wavenumber)
+        s, c = np.sin(arg), np.cos(arg)
+        kw = self.wavenumber
+        return s, kw * c, -kw * kw * s
+
+    def point_kinematics(self, x: float, speed: float, q, q_rate) -> PointKinematics:
+        """Deflection, slope and their total time rates at a point moving at ``speed``."""
+        phi, dphi, ddphi = self.shapes(x)
+        return PointKinematics(
+            w=float(phi @ q),
+            slope=float(dphi @ q),
+            w_rate=float(phi @ q_rate + speed * (dphi @ q)),
+            slope_rate=float(dphi @ q_rate + speed * (ddphi @ q)),
+        )
+
+    def generalized_force(self, x: float, Fz: float, My: float) -> np.ndarray:
+        """``Q_k = -(Fz phi_k(x) + My phi_k'(x))`` of one contact."""
+        phi, dphi, _ = self.shapes(x)
+        return -(Fz * phi + My * dphi)
+
+
+@dataclass(slots=True)
+class ContactLoad:
+    """The load a contact puts on the bridge, held over a step at its end value."""
+
+    x: float = 0.0
+    v: float = 0.0
+    Fz: float = 0.0
+    My: float = 0.0
+
+
+class BridgeModes:
+    """The beam's modal coordinates advanced by Newmark (exact for the linear modes)."""
+
+    def __init__(self, beam: ModalBeam):
+        self.beam = beam
+        m = beam.n_modes
+        self.t = 0.0
+        self.q = np.zeros(m)
+        self.q_rate = np.zeros(m)
+        self.q_acc = np.zeros(m)
+        self._nm: Newmark | None = None
+        self._k_eff = None
+
+    def get_state(self) -> dict:
+        return {"t": self.t, "q": self.q.copy(), "q_rate": self.q_rate.copy(),
+                "q_acc": self.q_acc.copy()}
+
+    def set_state(self, state: dict) -> None:
+        self.t = float(state["t"])
+        self.q = np.array(state["q"], dtype=float)
+        self.q_rate = np.array(state["q_rate"], dtype=float)
+        self.q_acc = np.array(state["q_acc"], dtype=float)
+
+    def load(self, contacts) -> np.ndarray:
+        Q = np.zeros(self.beam.n_modes)
+        for c in contacts:
+            if c.Fz != 0.0 or c.My != 0.0:
+                Q += self.beam.generalized_force(c.x, c.Fz, c.My)
+        return Q
+
+    def initialize(self, contacts=()) -> None:
+        """At rest and undeformed, with the accelerations the initial loads give."""
+        b = self.beam
+        self.t = 0.0
+        self.q = np.zeros(b.n_modes)
+        self.q_rate = np.zeros(b.n_modes)
+        self.q_acc = self.load(contacts) / b.modal_mass
+
+    def step(self, dt: float, contacts) -> None:
+        b = self.beam
+        if self._nm is None or self._nm.dt != dt:
+            self._nm = Newmark(dt)
+            self._k_eff = (
+                self._nm.a0 * b.modal_mass + self._nm.c0 * b.modal_damping + b.modal_stiffness
+            )
+        nm = self._nm
+        hv, ha = nm.history(self.q, self.q_rate, self.q_acc)
+        rhs = self.load(contacts) - b.modal_mass * ha - b.modal_damping * hv
+        q = rhs / self._k_eff
+        self.q_rate, self.q_acc = nm.rates(q, self.q, self.q_rate, self.q_acc)
+        self.q = q
+        self.t += dt
+
+    def kinematics(self, x: float, speed: float) -> PointKinematics:
+        return self.beam.point_kinematics(x, speed, self.q, self.q_rate)
+
+    def sensor(self, x: float) -> tuple[float, float, float]:
+        """Deflection, velocity and acceleration at the fixed point ``x``."""
+        phi = self.beam.shapes(x)[0]
+        return float(phi @ self.q), float(phi @ self.q_rate), float(phi @ self.q_acc)

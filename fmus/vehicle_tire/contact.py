@@ -1,0 +1,193 @@
+"""Tire contact models NSST, NMST and RNMST (MODEL.md section 4).
+
+One interface, three footprint geometries. Every model is a row of ``n``
+springs (stiffness ``k_t/n``, damping ``c_t/n``) at offsets ``xi_i`` from the
+contact centre; they differ only in the direction of the springs:
+
+- NSST: one vertical spring at the centre;
+- NMST: ``n`` parallel vertical springs under a flat base;
+- RNMST: ``n`` radial springs of a disk of radius ``lo``, spring ``i`` at the
+  angle ``theta_i`` with ``sin(theta_i) = xi_i / lo``.
+
+The radial compression ``delta_i = lo - (lo + u_t - h_i) / cos(theta_i)`` reduces
+to the vertical ``h_i - u_t`` when ``cos = 1`` and ``lo = 0``, so one evaluation
+serves all three; the models only set up ``xi``, ``cos`` and ``sin``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common.errors import ModelError
+
+TIRE_MODELS = ("NSST", "NMST", "RNMST")
+
+
+@dataclass(frozen=True, slots=True)
+class ContactForces:
+    """Result of one evaluation of the footprint.
+
+    ``f`` are the spring forces along each spring, ``Fz_i = f cos(theta)`` their
+    vertical parts on the wheel (up positive), ``kz = dFz_i/dh_i = -dFz_i/du_t``
+    and ``cz = dFz_i/dh_i' = -dFz_i/du_t'`` their sensitivities.
+    """
+
+    delta: np.ndarray
+    f: np.ndarray
+    Fz_i: np.ndarray
+    kz: np.ndarray
+    cz: np.ndarray
+    Fz: float
+    stiffness: float
+    damping: float
+
+    @property
+    def n_active(self) -> int:
+        return int(np.count_nonzero(self.delta > 0.0))
+
+
+def spring_offsets(n: int, footprint_length: float) -> np.ndarray:
+    """Cell midpoints ``xi_i = (i - (n+1)/2) Lc/n``, ``i = 1..n`` (``n = 1`` gives 0)."""
+    i = np.arange(1, n + 1, dtype=float)
+    return (i - 0.5 * (n + 1)) * (footprint_length / n)
+
+
+class ContactModel:
+    """Common evaluation of a footprint of springs with unilateral contact."""
+
+    name = ""
+
+    def __init__(
+        self,
+        k_t: float,
+        c_t: float,
+        n_springs: int,
+        footprint_length: float,
+        exponent: float = 1.0,
+        radius: float = 0.0,
+    ):
+        if not (np.isfinite(k_t) and k_t > 0):
+            raise ModelError(f"k_t must be > 0, got {k_t!r}")
+        if not (np.isfinite(c_t) and c_t >= 0):
+            raise ModelError(f"c_t must be >= 0, got {c_t!r}")
+        if exponent not in (1.0, 1.5):
+            raise ModelError(f"spring exponent must be 1 or 1.5, got {exponent!r}")
+        if int(n_springs) != n_springs or n_springs < 1:
+            raise ModelError(f"n_springs must be a positive integer, got {n_springs!r}")
+        if not (np.isfinite(footprint_length) and footprint_length >= 0):
+            raise ModelError(f"footprint_length must be >= 0, got {footprint_length!r}")
+        self.k_t = float(k_t)
+        self.c_t = float(c_t)
+        self.n = int(n_springs)
+        self.footprint_length = float(footprint_length)
+        self.exponent = float(exponent)
+        self.kn = self.k_t / self.n
+        self.cn = self.c_t / self.n
+        self.xi = spring_offsets(self.n, self.footprint_length)
+        self.lo = 0.0
+        self.cos_theta = np.ones(self.n)
+        self.sin_theta = np.zeros(self.n)
+        self._setup(float(radius))
+        self.inv_cos = 1.0 / self.cos_theta
+        self._radial = bool(np.any(self.sin_theta != 0.0))
+
+    def _setup(self, radius: float) -> None:
+        """Set ``xi``, ``cos_theta``, ``sin_theta`` and ``lo`` of the geometry."""
+
+    def compression(self, u_t: float, h: np.ndarray) -> np.ndarray:
+        """Spring compressions ``delta_i`` (positive = compressed)."""
+        return self.lo - (self.lo + u_t - h) * self.inv_cos
+
+    def evaluate(self, u_t: float, v_t: float, h: np.ndarray, h_rate: np.ndarray) -> ContactForces:
+        """Spring forces and their sensitivities for wheel state and road heights.
+
+        ``h``, ``h_rate``: road height (roughness plus bridge deflection) under each
+        spring and its total time rate.
+        """
+        delta = self.lo - (self.lo + u_t - h) * self.inv_cos
+        delta_rate = (h_rate - v_t) * self.inv_cos
+        active = delta > 0.0
+        if self.exponent == 1.0:
+            f_spring = self.kn * delta
+            k_delta = self.kn
+        else:
+            d = np.where(active, delta, 0.0)
+            root = np.sqrt(d)
+            f_spring = self.kn * d * root
+            k_delta = 1.5 * self.kn * root
+        f = f_spring + self.cn * delta_rate
+        # Separation, and a damper cannot pull the road: f >= 0 (MODEL.md section 4).
+        pushing = active & (f > 0.0)
+        f = np.where(pushing, f, 0.0)
+        # dFz_i/dh_i = cos * df/ddelta * ddelta/dh = df/ddelta: the cosines cancel.
+        kz = np.where(pushing, k_delta, 0.0)
+        cz = np.where(pushing, self.cn, 0.0)
+        Fz_i = f * self.cos_theta if self._radial else f
+        return ContactForces(
+            delta=delta,
+            f=f,
+            Fz_i=Fz_i,
+            kz=kz,
+            cz=cz,
+            Fz=float(Fz_i.sum()),
+            stiffness=float(kz.sum()),
+            damping=float(cz.sum()),
+        )
+
+    def horizontal_force(self, forces: ContactForces) -> float:
+        """``Fx = -sum f_i sin(theta_i)``: a spring ahead of the centre pushes the wheel back."""
+        if not self._radial:
+            return 0.0
+        return float(-(forces.f * self.sin_theta).sum())
+
+
+class NSST(ContactModel):
+    """Single-point, single vertical spring."""
+
+    name = "NSST"
+
+    def __init__(self, k_t, c_t, n_springs=1, footprint_length=0.0, exponent=1.0, radius=0.0):
+        # A single point: the footprint parameters do not apply.
+        super().__init__(k_t, c_t, 1, 0.0, exponent, radius)
+
+
+class NMST(ContactModel):
+    """Parallel vertical springs under a flat base of length ``Lc``."""
+
+    name = "NMST"
+
+
+class RNMST(ContactModel):
+    """Radial springs on a disk of radius ``lo``: a Hertz-like, stiffening contact."""
+
+    name = "RNMST"
+
+    def _setup(self, radius: float) -> None:
+        if not (np.isfinite(radius) and radius > 0):
+            raise ModelError(f"tire radius must be > 0 for RNMST, got {radius!r}")
+        if not self.footprint_length < 2.0 * radius:
+            raise ModelError(
+                f"RNMST needs footprint_length < 2*tire_radius, got "
+                f"{self.footprint_length!r} >= {2.0 * radius!r}"
+            )
+        self.lo = radius
+        self.sin_theta = self.xi / radius
+        self.cos_theta = np.sqrt(radius * radius - self.xi * self.xi) / radius
+
+
+def make_contact(
+    model: str,
+    k_t: float,
+    c_t: float,
+    n_springs: int,
+    footprint_length: float,
+    exponent: float = 1.0,
+    radius: float = 0.2,
+) -> ContactModel:
+    """The contact model named ``model`` (``NSST``, ``NMST`` or ``RNMST``)."""
+    classes = {"NSST": NSST, "NMST": NMST, "RNMST": RNMST}
+    if model not in classes:
+        raise ModelError(f"tire model must be one of {', '.join(TIRE_MODELS)}, got {model!r}")
+    return classes[model](k_t, c_t, n_springs, footprint_length, exponent, radius)

@@ -1,0 +1,62 @@
+"""Quarter car, 2 DOF: sprung mass ``u_v`` over the wheel ``u_t`` (MODEL.md section 3).
+
+``M u'' + C u' + K u = F_g + [0, Fz]``, with ``u = [u_v, u_t]`` up positive from
+the unloaded reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..common.errors import ModelError
+
+
+@dataclass(frozen=True, slots=True)
+class QuarterCar:
+    m_v: float = 4.8e4
+    m_t: float = 1.2e4
+    k_s: float = 9.14e7
+    c_s: float = 5.24e5
+    g: float = 9.81
+
+    def __post_init__(self):
+        for name in ("m_v", "m_t", "k_s"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ModelError(f"{name} must be > 0, got {value!r}")
+        for name in ("c_s", "g"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ModelError(f"{name} must be >= 0, got {value!r}")
+
+    @property
+    def mass(self) -> np.ndarray:
+        return np.diag([self.m_v, self.m_t])
+
+    @property
+    def damping(self) -> np.ndarray:
+        return self.c_s * np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        return self.k_s * np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+    @property
+    def gravity(self) -> np.ndarray:
+        return -self.g * np.array([self.m_v, self.m_t])
+
+    @property
+    def weight(self) -> float:
+        return (self.m_v + self.m_t) * self.g
+
+    def static_body(self, u_t: float) -> float:
+        """Sprung-mass position in equilibrium over a wheel at ``u_t``."""
+        return u_t - self.m_v * self.g / self.k_s
+
+    def natural_frequencies(self, k_t: float) -> np.ndarray:
+        """Undamped natural frequencies (Hz) on a linear tire of stiffness ``k_t``."""
+        K = self.stiffness + np.diag([0.0, k_t])
+        w2 = np.linalg.eigvals(np.linalg.solve(self.mass, K))
+        return np.sort(np.sqrt(np.abs(w2.real))) / (2.0 * np.pi)

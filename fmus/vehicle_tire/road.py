@@ -1,0 +1,96 @@
+"""Road profile under the footprint: a measured or generated ``x,z`` table,
+linearly interpolated (MODEL.md section 5). Reading and checking live here, once,
+for the vehicle FMU and for the master.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..common.errors import ModelError
+
+
+class RoadProfile:
+    """Piecewise-linear road height ``r(x)`` (up positive) and its slope ``r'(x)``."""
+
+    def __init__(self, x, z, name: str = "road profile"):
+        x = np.asarray(x, dtype=float)
+        z = np.asarray(z, dtype=float)
+        if x.ndim != 1 or z.shape != x.shape:
+            raise ModelError(f"{name}: x and z must be two columns of equal length")
+        if x.size < 2:
+            raise ModelError(f"{name}: needs at least two points, has {x.size}")
+        bad = ~(np.isfinite(x) & np.isfinite(z))
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ModelError(f"{name}: non-finite value in row {i + 1} (x={x[i]!r}, z={z[i]!r})")
+        dx = np.diff(x)
+        if np.any(dx <= 0):
+            i = int(np.argmax(dx <= 0))
+            raise ModelError(f"{name}: x is not increasing at row {i + 2} (x={x[i + 1]!r})")
+        self.name = name
+        self.x = x
+        self.z = z
+        self.slopes = np.diff(z) / dx
+        step = (x[-1] - x[0]) / (x.size - 1)
+        # A uniform grid (every generated profile) is indexed directly, not searched.
+        self._uniform = bool(np.allclose(dx, step, rtol=1e-9, atol=0.0))
+        self._x0 = float(x[0])
+        self._inv_dx = 1.0 / step
+
+    @property
+    def start(self) -> float:
+        return float(self.x[0])
+
+    @property
+    def end(self) -> float:
+        return float(self.x[-1])
+
+    def require_covers(self, x_min: float, x_max: float) -> None:
+        """Raise if the footprint's path ``[x_min, x_max]`` leaves the profile."""
+        if x_min < self.start - 1e-12 or x_max > self.end + 1e-12:
+            raise ModelError(
+                f"{self.name}: covers x = [{self.start:g}, {self.end:g}] m but the "
+                f"footprint travels over [{x_min:g}, {x_max:g}] m"
+            )
+
+    def _segment(self, xs: np.ndarray) -> np.ndarray:
+        if self._uniform:
+            j = ((xs - self._x0) * self._inv_dx).astype(np.intp)
+        else:
+            j = np.searchsorted(self.x, xs, side="right") - 1
+        return np.clip(j, 0, self.x.size - 2)
+
+    def sample(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Heights and slopes at ``xs`` (inside the profile)."""
+        j = self._segment(xs)
+        s = self.slopes[j]
+        return self.z[j] + s * (xs - self.x[j]), s
+
+
+def read_road_csv(path: str | Path) -> RoadProfile:
+    """Read a CSV road file with header ``x,z`` (metres)."""
+    path = Path(path)
+    name = f"road file {str(path)!r}"
+    try:
+        with open(path, encoding="utf-8") as fh:
+            header = fh.readline().strip().lstrip("\ufeff")
+            cols = [c.strip() for c in header.split(",")]
+            if cols[:2] != ["x", "z"]:
+                raise ModelError(f"{name}: header must be 'x,z', found {header!r}")
+            data = np.loadtxt(fh, delimiter=",", usecols=(0, 1), ndmin=2)
+    except OSError as exc:
+        raise ModelError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+    except ValueError as exc:
+        raise ModelError(f"{name}: malformed ({exc})") from None
+    if data.size == 0:
+        raise ModelError(f"{name}: has no data rows")
+    return RoadProfile(data[:, 0], data[:, 1], name=name)
+
+
+def write_road_csv(path: str | Path, x: np.ndarray, z: np.ndarray) -> None:
+    """Write ``x,z`` with full double precision (read back bit for bit)."""
+    data = np.column_stack([np.asarray(x, float), np.asarray(z, float)])
+    np.savetxt(path, data, delimiter=",", header="x,z", comments="", fmt="%.17g")
