@@ -25,7 +25,7 @@ from ..common.errors import ModelError
 TIRE_MODELS = ("NSST", "NMST", "RNMST")
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ContactForces:
     """Result of one evaluation of the footprint.
 
@@ -106,34 +106,44 @@ class ContactModel:
         ``h``, ``h_rate``: road height (roughness plus bridge deflection) under each
         spring and its total time rate.
         """
-        delta = self.lo - (self.lo + u_t - h) * self.inv_cos
-        delta_rate = (h_rate - v_t) * self.inv_cos
+        if self._radial:
+            delta = self.lo + (h - (u_t + self.lo)) * self.inv_cos
+            delta_rate = (h_rate - v_t) * self.inv_cos
+        else:
+            delta = h - u_t
+            delta_rate = h_rate - v_t
         active = delta > 0.0
         if self.exponent == 1.0:
-            f_spring = self.kn * delta
+            f = self.kn * delta
             k_delta = self.kn
         else:
             d = np.where(active, delta, 0.0)
             root = np.sqrt(d)
-            f_spring = self.kn * d * root
+            f = self.kn * d * root
             k_delta = 1.5 * self.kn * root
-        f = f_spring + self.cn * delta_rate
+        if self.cn:
+            f += self.cn * delta_rate
         # Separation, and a damper cannot pull the road: f >= 0 (MODEL.md section 4).
         pushing = active & (f > 0.0)
         f = np.where(pushing, f, 0.0)
         # dFz_i/dh_i = cos * df/ddelta * ddelta/dh = df/ddelta: the cosines cancel.
-        kz = np.where(pushing, k_delta, 0.0)
-        cz = np.where(pushing, self.cn, 0.0)
-        Fz_i = f * self.cos_theta if self._radial else f
+        kz = k_delta * pushing
+        cz = self.cn * pushing
+        if self._radial:
+            Fz_i = f * self.cos_theta
+            Fz = float(f @ self.cos_theta)
+        else:
+            Fz_i = f
+            Fz = float(f.sum())
         return ContactForces(
             delta=delta,
             f=f,
             Fz_i=Fz_i,
             kz=kz,
             cz=cz,
-            Fz=float(Fz_i.sum()),
+            Fz=Fz,
             stiffness=float(kz.sum()),
-            damping=float(cz.sum()),
+            damping=self.cn * float(np.count_nonzero(pushing)),
         )
 
     def horizontal_force(self, forces: ContactForces) -> float:

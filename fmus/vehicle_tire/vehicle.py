@@ -223,16 +223,17 @@ class VehicleTire:
             det = A[0, 0] * j11 - A[0, 1] * A[1, 0]
             du1 = -(A[0, 0] * r1 - A[1, 0] * r0) / det
             du0 = -(r0 + A[0, 1] * du1) / A[0, 0]
-            u[0] += du0
-            u[1] += du1
+            # Accept the iterate whose forces were just evaluated once the next
+            # correction is negligible: state and forces stay exactly consistent.
             if abs(du1) <= NEWTON_TOL and abs(du0) <= NEWTON_TOL:
                 break
+            u[0] += du0
+            u[1] += du1
         else:
             raise ConvergenceError(
                 f"tire contact Newton iteration did not converge at t = {t_new:.9g} s", t_new
             )
         v, a = nm.rates(u, self.u, self.v, self.a)
-        forces = self._forces(u[1], v[1], h, h_rate)
         self.t, self.u, self.v, self.a = t_new, u, v, a
         self.bridge = bridge
         self.outputs = self._outputs(forces, on)
