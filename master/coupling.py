@@ -1,0 +1,104 @@
+"""Coupling algorithms behind one small interface (STYLE.md: as scipy's OdeSolver).
+
+A communication step is a fixed point ``x = H(x)`` on the coupling data ``x``
+(the bridge kinematics for Gauss-Seidel, both directions for Jacobi). An
+``Acceleration`` proposes the next iterate from the current one and its image;
+the master's loop does not branch on which one it is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Acceleration:
+    """Plain fixed point: the next iterate is the image, ``x <- H(x)``."""
+
+    name = "none"
+
+    def start_step(self) -> None:
+        """A new communication step begins."""
+
+    def next_iterate(self, x: np.ndarray, x_tilde: np.ndarray, scale: np.ndarray) -> np.ndarray:
+        return x_tilde.copy()
+
+    def end_step(self) -> None:
+        """The step was accepted."""
+
+
+class Aitken(Acceleration):
+    """Aitken's dynamic under-relaxation ``x <- x + omega r``, omega from the last two residuals."""
+
+    name = "aitken"
+
+    def __init__(self, initial_relaxation: float = 1.0):
+        self.initial_relaxation = initial_relaxation
+        self.omega = initial_relaxation
+        self._r_prev: np.ndarray | None = None
+
+    def start_step(self) -> None:
+        self.omega = self.initial_relaxation
+        self._r_prev = None
+
+    def next_iterate(self, x, x_tilde, scale):
+        r = (x_tilde - x) / scale
+        if self._r_prev is not None:
+            dr = r - self._r_prev
+            denom = float(dr @ dr)
+            if denom > 0.0:
+                self.omega = -self.omega * float(self._r_prev @ dr) / denom
+        self._r_prev = r
+        return x + self.omega * (x_tilde - x)
+
+
+class IQNILS(Acceleration):
+    """Interface quasi-Newton with inverse least-squares Jacobian (Degroote et al.).
+
+    Differences of residuals ``V`` and of images ``W`` span the secant
+    information; ``x <- H(x) + W alpha`` with ``alpha = argmin |V alpha + r|``.
+    Columns of the last ``reuse`` accepted steps are kept: the interface
+    Jacobian changes slowly from step to step, so the first iteration of a step
+    is already a quasi-Newton one. At most ``len(x)`` columns, newest first.
+    """
+
+    name = "iqn-ils"
+
+    def __init__(self, reuse: int = 8, initial_relaxation: float = 1.0, rcond: float = 1e-12):
+        self.reuse = reuse
+        self.initial_relaxation = initial_relaxation
+        self.rcond = rcond
+        self._old: list[list[tuple[np.ndarray, np.ndarray]]] = []  # accepted steps, newest first
+        self._new: list[tuple[np.ndarray, np.ndarray]] = []  # this step, newest first
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+
+    def start_step(self) -> None:
+        self._new = []
+        self._last = None
+
+    def next_iterate(self, x, x_tilde, scale):
+        r = x_tilde - x
+        if self._last is not None:
+            r_prev, xt_prev = self._last
+            self._new.insert(0, (r - r_prev, x_tilde - xt_prev))
+        self._last = (r, x_tilde)
+        columns = self._new + [c for step in self._old for c in step]
+        columns = columns[: x.size]
+        if not columns:
+            return x + self.initial_relaxation * r
+        # Least squares in scaled units: the coupling data mix metres, radians and rates.
+        V = np.column_stack([c[0] for c in columns]) / scale[:, None]
+        W = np.column_stack([c[1] for c in columns])
+        alpha = np.linalg.lstsq(V, -r / scale, rcond=self.rcond)[0]
+        return x_tilde + W @ alpha
+
+    def end_step(self) -> None:
+        if self.reuse > 0 and self._new:
+            self._old = [self._new, *self._old][: self.reuse]
+        self._new = []
+
+
+ACCELERATIONS = {"none": Acceleration, "aitken": Aitken, "iqn-ils": IQNILS}
+
+
+def make_acceleration(name: str) -> Acceleration:
+    return ACCELERATIONS[name]()
