@@ -176,7 +176,9 @@ def solve_monolithic(
                 raise ConvergenceError(f"singular Newton matrix at t = {t:.9g} s", t)
             # Accept the iterate whose forces were just evaluated once the next
             # correction is negligible: state and forces stay exactly consistent.
-            if np.max(np.abs(du)) <= NEWTON_TOL:
+            # Never the start value itself: a step whose whole increment is below the
+            # tolerance would otherwise be dropped, freezing the state (small dt).
+            if it > 1 and np.max(np.abs(du)) <= NEWTON_TOL:
                 break
             u += du
         else:
