@@ -14,7 +14,7 @@ import numpy as np
 from scipy import fft, signal
 
 from .common.errors import ModelError
-from .scenario import Scenario
+from .scenario import ROAD_TYPES, Scenario
 from .vehicle_tire.road import RoadProfile, read_road_csv
 
 N0 = 0.1  # reference spatial frequency of ISO 8608, cycle/m
@@ -30,8 +30,6 @@ ISO_CLASSES: dict[str, float] = {
     "G": 65536e-6,
     "H": 262144e-6,
 }
-
-ROAD_TYPES = ("iso8608", "filtered_noise", "file", "flat")
 
 # Beyond the footprint's own path, so that approach and exit always have road.
 ROAD_MARGIN = 1.0  # m

@@ -1,0 +1,113 @@
+"""The Python front door: one call from a scenario to its results.
+
+    import cbv_cosim
+    results = cbv_cosim.run({"coupling": {"method": "monolithic"}})
+    cbv_cosim.save(results, "results/pt1")
+
+``run`` validates the scenario (whatever form it comes in), builds the road
+profile and hands both to the solver that ``coupling.method`` names. The solver
+modules are imported only when needed, so ``import cbv_cosim`` stays light.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from .results import Results
+from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict, validate
+
+Progress = Callable[[int, dict], None]
+Solver = Callable[..., Results]
+
+
+def as_scenario(scenario: Scenario | Mapping[str, Any] | str | Path) -> Scenario:
+    """A validated Scenario from a Scenario, a ``{section: {key: value}}`` dict or a TOML path."""
+    if isinstance(scenario, Scenario):
+        return validate(scenario)
+    if isinstance(scenario, Mapping):
+        return scenario_from_dict(scenario)
+    if isinstance(scenario, str | Path):
+        return load_scenario(scenario)
+    raise TypeError(f"run() takes a Scenario, a dict or a TOML path, not {type(scenario).__name__}")
+
+
+def build_road(scenario: Scenario):
+    """The road profile of the run (MODEL.md section 5)."""
+    from .road import road_for_scenario
+
+    return road_for_scenario(scenario)
+
+
+def _monolithic() -> Solver:
+    from .monolithic import solve_monolithic
+
+    return solve_monolithic
+
+
+def _cosim() -> Solver:
+    from .cosim import solve_cosim
+
+    return solve_cosim
+
+
+# Which solver each coupling.method runs, and whether it takes FMUs.
+SOLVERS: dict[str, tuple[Callable[[], Solver], bool]] = {
+    "monolithic": (_monolithic, False),
+    "implicit": (_cosim, True),
+    "explicit": (_cosim, True),
+}
+
+
+def solver_for(method: str) -> tuple[Solver, bool]:
+    """The solve function for ``coupling.method`` (imported now) and whether it uses FMUs."""
+    load, uses_fmus = SOLVERS[method]
+    try:
+        return load(), uses_fmus
+    except ModuleNotFoundError as exc:
+        # Only a missing solver module means "not available"; a missing dependency
+        # inside it is a real error and propagates as such.
+        if exc.name not in ("cbv_cosim.cosim", "cbv_cosim.monolithic"):
+            raise
+        raise ScenarioError(
+            f'coupling.method = "{method}" is not available in this installation '
+            f"({exc.name} is missing)", "coupling.method",
+        ) from None
+
+
+def run(
+    scenario: Scenario | Mapping[str, Any] | str | Path,
+    *,
+    progress: Progress | None = None,
+    fmu_dir: str | Path | None = None,
+) -> Results:
+    """Run one scenario and return its :class:`Results`.
+
+    ``progress(steps_done_increment, info)`` is called as the run advances;
+    ``fmu_dir`` holds prebuilt FMUs for co-simulation (default: built as needed).
+    """
+    scenario = as_scenario(scenario)
+    solve, uses_fmus = solver_for(scenario.coupling.method)
+    road = build_road(scenario)
+    kwargs: dict[str, Any] = {"progress": progress}
+    if uses_fmus:
+        kwargs["fmu_dir"] = fmu_dir
+    start = time.perf_counter()
+    results = solve(scenario, road, **kwargs)
+    elapsed = time.perf_counter() - start
+    if results.road_x is None and road is not None:
+        results.road_x, results.road_z = road.x, road.z
+    if not results.wall_time_s:
+        # Solvers time their own stepping (FMU builds excluded); this is the fallback.
+        results.wall_time_s = elapsed
+    results.coupling.setdefault("method", scenario.coupling.method)
+    return results
+
+
+def save(results: Results, out_dir: str | Path, plots: bool = True) -> list[Path]:
+    """Write the result files of CONTRACT.md to ``out_dir`` (all of them or none)."""
+    from .output import write_results
+
+    return write_results(results, Path(out_dir), plots=plots)

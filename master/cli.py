@@ -1,0 +1,169 @@
+"""The ``cbv`` command (CONTRACT.md, "CLI").
+
+Every failure ends the same way: one line ``cbv: error: ...`` on stderr, no
+traceback, exit status 2 for a bad command line or scenario and 1 for a run
+that failed, and no result files (``write_results`` writes all or nothing).
+Set ``CBV_TRACEBACK=1`` to see the traceback of an unexpected error.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import traceback
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import click
+
+from .common.errors import ConvergenceError, ModelError
+from .scenario import ScenarioError
+
+EXIT_FAILED = 1  # the run (or build, or bench) failed
+EXIT_USAGE = 2  # the command line or the scenario is wrong: nothing was run
+EXIT_INTERRUPTED = 130
+
+# Errors whose message is written for the user as it is; anything else is shown
+# with its class name, which is then the most useful single word.
+KNOWN_ERRORS: tuple[type[BaseException], ...] = (ModelError, ConvergenceError, OSError)
+
+
+def one_line(text: str) -> str:
+    return " ".join(str(text).split())
+
+
+def error_status(exc: BaseException) -> tuple[str, int]:
+    """The message and exit status of an exception that ends a command."""
+    if isinstance(exc, click.UsageError) and exc.ctx is not None:
+        return f"{exc.format_message()} (see '{exc.ctx.command_path} --help')", exc.exit_code
+    if isinstance(exc, click.ClickException):
+        return exc.format_message(), exc.exit_code
+    if isinstance(exc, ScenarioError | ModelError):  # input the model rejects: nothing ran
+        return str(exc) or type(exc).__name__, EXIT_USAGE
+    if isinstance(exc, KNOWN_ERRORS):
+        return str(exc) or type(exc).__name__, EXIT_FAILED
+    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__, EXIT_FAILED
+
+
+class CbvGroup(click.Group):
+    """A click group that reports every error as one line on stderr."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any):
+        try:
+            status = super().main(args, prog_name or "cbv", complete_var,
+                                  standalone_mode=False, **extra)
+        except click.exceptions.Abort:
+            click.echo("cbv: interrupted", err=True)
+            status = EXIT_INTERRUPTED
+        except Exception as exc:  # the last resort: still one line, never a traceback
+            if os.environ.get("CBV_TRACEBACK"):
+                traceback.print_exc()
+            message, status = error_status(exc)
+            click.echo(f"cbv: error: {one_line(message)}", err=True)
+        status = status if isinstance(status, int) else 0
+        if standalone_mode:
+            sys.exit(status)
+        return status
+
+
+@click.group(cls=CbvGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="cbv-cosim", prog_name="cbv")
+def main() -> None:
+    """Co-simulation of a vehicle crossing a bridge: FMUs, master, monolithic reference."""
+
+
+@main.command()
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("build/fmus"), show_default=True, help="Folder for the FMUs.")
+def build(out_dir: Path) -> None:
+    """Write VehicleTire.fmu and Bridge.fmu (and the system description files)."""
+    from .build import build_fmus
+
+    written = build_fmus(out_dir)
+    for name, path in (written or {}).items():
+        click.echo(f"{name}: {path}")
+
+
+@main.command()
+@click.argument("scenario_file", metavar="SCENARIO.toml",
+                type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for the results  [default: results/<scenario name>]")
+@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
+              help="Override a scenario key, e.g. --set tire.model=NSST (repeatable).")
+@click.option("--no-plots", is_flag=True, help="Write the data files only.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar, no summary.")
+@click.option("--fmu-dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Prebuilt FMUs for co-simulation  [default: built as needed].")
+def run(scenario_file: Path, out_dir: Path | None, overrides: tuple[str, ...],
+        no_plots: bool, quiet: bool, fmu_dir: Path | None) -> None:
+    """Run one scenario and write its results."""
+    from . import api
+    from .progress import ProgressBar
+    from .scenario import load_scenario
+
+    scenario = load_scenario(scenario_file, overrides)
+    out_dir = out_dir if out_dir is not None else Path("results") / scenario_file.stem
+    with ProgressBar(scenario, enabled=not quiet) as bar:
+        results = api.run(scenario, progress=bar, fmu_dir=fmu_dir)
+    written = api.save(results, out_dir, plots=not no_plots)
+    if not quiet:
+        for line in summary_lines(results, out_dir, written):
+            click.echo(line)
+
+
+# The columns the run summary shows: (column, unit, scale from SI).
+SUMMARY_COLUMNS = (
+    ("u_v", "mm", 1e3), ("u_t", "mm", 1e3), ("w_mid", "mm", 1e3),
+    ("a_v", "m/s^2", 1.0), ("a_t", "m/s^2", 1.0), ("a_mid", "m/s^2", 1.0),
+    ("Fz", "kN", 1e-3), ("n_active", "", 1.0),
+)
+
+
+def summary_lines(results, out_dir: Path, written: Sequence[Path]) -> list[str]:
+    """What an engineer checks first: DAF, extrema of the key columns, cost, files."""
+    import numpy as np
+
+    s = results.scenario
+    springs = "" if s.tire.model == "NSST" else f" with {s.tire.n_springs} springs"
+    road = s.road.type
+    if road not in ("flat", "file"):
+        road += f" class {s.road.road_class}"
+    lines = [
+        f"{s.tire.model}{springs}, {road}, v = {s.vehicle.speed:g} m/s, "
+        f"dt = {s.simulation.dt:g} s, {s.n_steps} steps, {s.coupling.method}",
+        f"DAF {results.daf:.4f}  (static midspan deflection "
+        f"{1e3 * results.static_midspan_deflection:.2f} mm)",
+        f"  {'':<18}{'min':>12}{'max':>12}",
+    ]
+    extrema = results.extrema()
+    for name, unit, scale in SUMMARY_COLUMNS:
+        if name in extrema:
+            label = f"{name} ({unit})" if unit else name
+            lo, hi = scale * extrema[name]["min"], scale * extrema[name]["max"]
+            lines.append(f"  {label:<18}{lo:>12.4g}{hi:>12.4g}")
+    separated = int(np.count_nonzero(np.asarray(results["n_active"]) <= 0))
+    if separated:
+        lines.append(f"separation: {separated} of {s.n_steps + 1} time points with no contact")
+    c = results.coupling
+    if c.get("iterations_mean") is not None:
+        kind = "Newton" if c.get("method") == "monolithic" else "coupling"
+        lines.append(f"{kind} iterations per step: mean {c['iterations_mean']:.3g}, "
+                     f"max {c.get('iterations_max')}")
+    lines.append(f"wall time {results.wall_time_s:.3g} s")
+    lines.append(f"results in {out_dir}: {', '.join(p.name for p in written)}")
+    return lines
+
+
+@main.command()
+def bench() -> None:
+    """Print the performance figures beside their targets."""
+    from .bench import run_bench
+
+    run_bench(click.echo)
+
+
+if __name__ == "__main__":
+    main()
