@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from cbv_cosim.bridge.beam import BridgeModes, ContactLoad, ModalBeam
 
 G = 9.81

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
+
 from cbv_cosim.common.errors import ModelError
 from cbv_cosim.vehicle_tire.contact import NMST, NSST, RNMST, make_contact, spring_offsets
-from scipy.optimize import brentq
 
 K_T = 1.08e9
 C_T = 2.9e3

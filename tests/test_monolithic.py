@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+
 from cbv_cosim import monolithic
 from cbv_cosim.bridge.beam import BridgeModes, ContactLoad, ModalBeam
 from cbv_cosim.common.errors import ConvergenceError

@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 import pytest
+from scipy import signal
+
 from cbv_cosim.bench_road import profile_generation_seconds
 from cbv_cosim.common.errors import ModelError
 from cbv_cosim.road import (
@@ -28,7 +30,6 @@ from cbv_cosim.road import (
 )
 from cbv_cosim.scenario import RoadConfig, Scenario, TireConfig
 from cbv_cosim.vehicle_tire.road import write_road_csv
-from scipy import signal
 
 G0_A = ISO_CLASSES["A"]
 N_SIGMA = 4.0

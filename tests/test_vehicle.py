@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.common.newmark import Newmark
 from cbv_cosim.vehicle_tire import vehicle as vehicle_module
