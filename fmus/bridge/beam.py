@@ -113,8 +113,10 @@ class BridgeModes:
         self.q = np.zeros(m)
         self.q_rate = np.zeros(m)
         self.q_acc = np.zeros(m)
-        self._nm: Newmark | None = None
-        self._k_eff = None
+        self._dt: float | None = None  # step size of the transition matrices below
+        self._T = np.zeros((3 * m, 3 * m))
+        self._B = np.zeros((3 * m, m))
+        self._shape_cache: dict[float, np.ndarray] = {}
 
     def get_state(self) -> dict:
         return {"t": self.t, "q": self.q.copy(), "q_rate": self.q_rate.copy(),
@@ -126,11 +128,28 @@ class BridgeModes:
         self.q_rate = np.array(state["q_rate"], dtype=float)
         self.q_acc = np.array(state["q_acc"], dtype=float)
 
+    def _shapes(self, x: float) -> np.ndarray:
+        """``[phi_k, phi_k', phi_k'']`` at ``x`` as one (3, m) array, kept for reuse.
+
+        A step's load and the kinematics handed back are at the same contact
+        point, and the sensor never moves: each shape is evaluated once.
+        """
+        S = self._shape_cache.get(x)
+        if S is None:
+            if len(self._shape_cache) > 16:
+                self._shape_cache.clear()
+            S = np.array(self.beam.shapes(x))
+            S.flags.writeable = False
+            self._shape_cache[x] = S
+        return S
+
     def load(self, contacts) -> np.ndarray:
+        """``Q_k = -(Fz phi_k(x) + My phi_k'(x))`` summed over the contacts."""
         Q = np.zeros(self.beam.n_modes)
         for c in contacts:
             if c.Fz != 0.0 or c.My != 0.0:
-                Q += self.beam.generalized_force(c.x, c.Fz, c.My)
+                S = self._shapes(c.x)
+                Q -= c.Fz * S[0] + c.My * S[1]
         return Q
 
     def initialize(self, contacts=()) -> None:
@@ -141,25 +160,61 @@ class BridgeModes:
         self.q_rate = np.zeros(b.n_modes)
         self.q_acc = self.load(contacts) / b.modal_mass
 
-    def step(self, dt: float, contacts) -> None:
+    def _transition(self, dt: float) -> None:
+        """The Newmark step (MODEL.md section 6) of the decoupled modes as
+        ``[q, q', q'']_{n+1} = T [q, q', q'']_n + B Q_{n+1}``.
+
+        Solved for the increment ``dq = q_{n+1} - q_n``,
+        ``k_eff dq = Q - K q + (a1 M - c1 C) q' + (a2 M - c2 C) q''``, and the rates
+        from ``dq`` as in ``Newmark.rates``: free of the cancellation that
+        ``q_{n+1} - q_n`` would suffer. Two small products then replace a dozen
+        array operations per step.
+        """
+        nm = Newmark(dt)
         b = self.beam
-        if self._nm is None or self._nm.dt != dt:
-            self._nm = Newmark(dt)
-            self._k_eff = (
-                self._nm.a0 * b.modal_mass + self._nm.c0 * b.modal_damping + b.modal_stiffness
-            )
-        nm = self._nm
-        hv, ha = nm.history(self.q, self.q_rate, self.q_acc)
-        rhs = self.load(contacts) - b.modal_mass * ha - b.modal_damping * hv
-        q = rhs / self._k_eff
-        self.q_rate, self.q_acc = nm.rates(q, self.q, self.q_rate, self.q_acc)
-        self.q = q
+        M, C, K = b.modal_mass, b.modal_damping, b.modal_stiffness
+        k_eff = nm.a0 * M + nm.c0 * C + K
+        m = b.n_modes
+        one, zero = np.ones(m), np.zeros(m)
+        d = np.arange(m)
+        # Columns: unit q, unit q', unit q'' (then the load), each with its dq.
+        columns = (
+            (one, zero, zero, -K / k_eff),
+            (zero, one, zero, (nm.a1 * M - nm.c1 * C) / k_eff),
+            (zero, zero, one, (nm.a2 * M - nm.c2 * C) / k_eff),
+        )
+        for j, (q, q_rate, q_acc, dq) in enumerate(columns):
+            rows = (q + dq, *nm.rates(dq, zero, q_rate, q_acc))
+            for i, row in enumerate(rows):
+                self._T[i * m + d, j * m + d] = row
+        dq = 1.0 / k_eff
+        for i, row in enumerate((dq, *nm.rates(dq, zero, zero, zero))):
+            self._B[i * m + d, d] = row
+        self._dt = dt
+
+    def step(self, dt: float, contacts) -> None:
+        if dt != self._dt:
+            self._transition(dt)
+        m = self.beam.n_modes
+        x = np.concatenate((self.q, self.q_rate, self.q_acc))
+        x = self._T @ x + self._B @ self.load(contacts)
+        # Fresh arrays each step: references kept by a caller stay as they were.
+        self.q, self.q_rate, self.q_acc = x[:m], x[m:2 * m], x[2 * m:]
         self.t += dt
 
     def kinematics(self, x: float, speed: float) -> PointKinematics:
-        return self.beam.point_kinematics(x, speed, self.q, self.q_rate)
+        """``ModalBeam.point_kinematics`` at the current state, with cached shapes."""
+        S = self._shapes(x)
+        w, slope, curvature = (S @ self.q).tolist()
+        w_q_rate, slope_q_rate = (S[:2] @ self.q_rate).tolist()
+        return PointKinematics(
+            w=w,
+            slope=slope,
+            w_rate=w_q_rate + speed * slope,
+            slope_rate=slope_q_rate + speed * curvature,
+        )
 
     def sensor(self, x: float) -> tuple[float, float, float]:
         """Deflection, velocity and acceleration at the fixed point ``x``."""
-        phi = self.beam.shapes(x)[0]
+        phi = self._shapes(x)[0]
         return float(phi @ self.q), float(phi @ self.q_rate), float(phi @ self.q_acc)

@@ -45,7 +45,26 @@ class ContactForces:
 
     @property
     def n_active(self) -> int:
-        return int(np.count_nonzero(self.delta > 0.0))
+        # In contact = carrying load: a compressed spring whose damper would pull has
+        # let go (f = 0, no stiffness), as the contact stiffness and Fz say.
+        return int(np.count_nonzero(self.f > 0.0))
+
+
+@dataclass(frozen=True, slots=True)
+class RoadUnderSprings:
+    """Road heights ``h``, rates ``h_rate`` under the springs, with what one time step's
+    Newton iteration on the wheel can compute once (:meth:`ContactModel.prepare`).
+
+    For the linear law (``p = 1``) the vertical force of spring ``i`` on the wheel is
+    ``Fz_i = g_i - (k_t u_t + c_t v_t)/n`` while ``u_t < touch_i`` (compressed) and
+    ``Fz_i > 0`` (pushing): ``touch_i = h_i - lo (1 - cos_i)`` is the wheel height at
+    which the spring just touches, ``g_i = (k_t touch_i + c_t h_rate_i)/n``.
+    """
+
+    h: np.ndarray
+    h_rate: np.ndarray
+    touch: np.ndarray | None = None
+    g: np.ndarray | None = None
 
 
 def spring_offsets(n: int, footprint_length: float) -> np.ndarray:
@@ -92,6 +111,8 @@ class ContactModel:
         self._setup(float(radius))
         self.inv_cos = 1.0 / self.cos_theta
         self._radial = bool(np.any(self.sin_theta != 0.0))
+        # Wheel-height offset at which a radial spring starts touching a flat road.
+        self._gap = self.lo * (1.0 - self.cos_theta) if self._radial else None
 
     def _setup(self, radius: float) -> None:
         """Set ``xi``, ``cos_theta``, ``sin_theta`` and ``lo`` of the geometry."""
@@ -144,6 +165,61 @@ class ContactModel:
             Fz=Fz,
             stiffness=float(kz.sum()),
             damping=self.cn * float(np.count_nonzero(pushing)),
+        )
+
+    # -- one time step: the road is fixed while Newton moves the wheel ------------
+    def prepare(self, h: np.ndarray, h_rate: np.ndarray) -> RoadUnderSprings:
+        """What the spring law needs of the road, computed once per time step."""
+        if self.exponent != 1.0:
+            return RoadUnderSprings(h, h_rate)
+        touch = h - self._gap if self._radial else h
+        g = self.kn * touch
+        if self.cn:
+            g = g + self.cn * h_rate
+        return RoadUnderSprings(h, h_rate, touch, g)
+
+    def vertical_force(self, road: RoadUnderSprings, u_t: float, v_t: float, patch=None):
+        """``(Fz, -dFz/du_t, -dFz/dv_t)``: the totals a Newton iteration on the wheel needs.
+
+        Equal to ``evaluate(...)``'s ``Fz``, ``stiffness`` and ``damping`` (to
+        rounding), without per-spring arrays. ``patch = (u_t', v_t')``: take the
+        springs that push at that wheel state instead (linear law only), the
+        piece of the piecewise-linear force a Newton step should follow.
+        """
+        if road.g is None:
+            forces = self.evaluate(u_t, v_t, road.h, road.h_rate)
+            return forces.Fz, forces.stiffness, forces.damping
+        s = self.kn * u_t + self.cn * v_t
+        if patch is None:
+            pushing = (road.touch > u_t) & (road.g > s)
+        else:
+            pushing = (road.touch > patch[0]) & (road.g > self.kn * patch[0] + self.cn * patch[1])
+        n = int(np.count_nonzero(pushing))
+        return float(np.dot(road.g, pushing)) - n * s, self.kn * n, self.cn * n
+
+    def forces(self, road: RoadUnderSprings, u_t: float, v_t: float) -> ContactForces:
+        """``evaluate(u_t, v_t, road.h, road.h_rate)`` on a prepared road."""
+        if road.g is None:
+            return self.evaluate(u_t, v_t, road.h, road.h_rate)
+        Fz_i = road.g - (self.kn * u_t + self.cn * v_t)
+        pushing = (road.touch > u_t) & (Fz_i > 0.0)
+        Fz_i = np.where(pushing, Fz_i, 0.0)
+        delta = road.touch - u_t
+        if self._radial:
+            delta *= self.inv_cos
+            f = Fz_i * self.inv_cos
+        else:
+            f = Fz_i
+        n = int(np.count_nonzero(pushing))
+        return ContactForces(
+            delta=delta,
+            f=f,
+            Fz_i=Fz_i,
+            kz=self.kn * pushing,
+            cz=self.cn * pushing,
+            Fz=float(Fz_i.sum()),
+            stiffness=self.kn * n,
+            damping=self.cn * n,
         )
 
     def horizontal_force(self, forces: ContactForces) -> float:

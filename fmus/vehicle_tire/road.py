@@ -61,7 +61,9 @@ class RoadProfile:
             j = ((xs - self._x0) * self._inv_dx).astype(np.intp)
         else:
             j = np.searchsorted(self.x, xs, side="right") - 1
-        return np.clip(j, 0, self.x.size - 2)
+        # In place: np.clip's Python-level wrapper costs more than the sampling itself.
+        np.maximum(j, 0, out=j)
+        return np.minimum(j, self.x.size - 2, out=j)
 
     def sample(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Heights and slopes at ``xs`` (inside the profile)."""

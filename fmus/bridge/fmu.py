@@ -1,0 +1,116 @@
+"""The Bridge FMU: the simply supported beam by modal superposition (CONTRACT.md).
+
+Variables map to :class:`~.beam.BridgeModes`; one doStep is one Newmark step of
+the communication step size with the contact loads held as step-end values
+(MODEL.md section 8). The FMI glue lives in ``common/fmi_slave.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ..common.errors import ModelError
+from ..common.fmi_slave import CosimSlave, DefaultExperiment
+from .beam import BridgeModes, ContactLoad, ModalBeam
+
+N_CONTACTS = 1  # contact[1] .. contact[N_CONTACTS]; more axles would number on
+
+# Start values: MODEL.md section 10 (the paper's bridge). sensor.x < 0 means
+# midspan, whatever the length: a user who changes only `length` keeps the
+# sensor at midspan, as CONTRACT.md's default "length/2" says.
+PARAMETERS = (
+    ("length", 25.0, "m", "span L"),
+    ("E", 27.5e9, "Pa", "Young's modulus"),
+    ("I", 0.12, "m4", "second moment of area"),
+    ("A", 2.0, "m2", "cross-section area"),
+    ("rho", 2400.0, "kg/m3", "density"),
+    ("n_modes", 5, "", "modes m in the series"),
+    ("damping_ratio", 0.02, "", "modal damping ratio zeta, every mode"),
+    ("sensor.x", -1.0, "m", "where sensor.* is read, in [0, length]; negative: midspan"),
+)
+INPUTS = tuple(
+    row
+    for k in range(1, N_CONTACTS + 1)
+    for row in (
+        (f"contact[{k}].x", 0.0, "m", f"position of contact {k}"),
+        (f"contact[{k}].v", 0.0, "m/s", f"speed of contact {k}"),
+        (f"contact[{k}].Fz", 0.0, "N", f"vertical load of contact {k}, >= 0 pushes down"),
+        (f"contact[{k}].My", 0.0, "N.m", f"moment of contact {k} about its position"),
+    )
+)
+OUTPUTS = (
+    *(
+        row
+        for k in range(1, N_CONTACTS + 1)
+        for row in (
+            (f"contact[{k}].w", float, "m", f"deflection at contact {k}"),
+            (f"contact[{k}].slope", float, "", f"slope dw/dx at contact {k}"),
+            (f"contact[{k}].w_rate", float, "m/s",
+             f"total time rate of the deflection at the moving contact {k}"),
+            (f"contact[{k}].slope_rate", float, "1/s",
+             f"total time rate of the slope at the moving contact {k}"),
+        )
+    ),
+    ("sensor.w", float, "m", "deflection at sensor.x"),
+    ("sensor.v", float, "m/s", "velocity at sensor.x"),
+    ("sensor.a", float, "m/s2", "acceleration at sensor.x"),
+)
+
+
+class BridgeSlave(CosimSlave):
+    """Simply supported Euler-Bernoulli beam under moving contact loads."""
+
+    MODEL_IDENTIFIER = "Bridge"
+    PARAMETERS, INPUTS, OUTPUTS = PARAMETERS, INPUTS, OUTPUTS
+    description = (
+        "Simply supported Euler-Bernoulli beam by modal superposition under moving "
+        "contact loads; returns the kinematics at each contact"
+    )
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modes: BridgeModes | None = None
+        self.sensor_x = 12.5
+
+    def _build(self, p: dict[str, Any], resources: dict[str, Any] | None) -> dict[str, Any]:
+        beam = ModalBeam(p["length"], p["E"], p["I"], p["A"], p["rho"], p["n_modes"],
+                         p["damping_ratio"])
+        x = p["sensor.x"]
+        if not math.isfinite(x) or x > beam.length:
+            raise ModelError(
+                f"sensor.x = {x!r} m is not on the bridge [0, {beam.length:g}] m "
+                "(a negative value means midspan)"
+            )
+        self.sensor_x = 0.5 * beam.length if x < 0.0 else x
+        self.modes = BridgeModes(beam)
+        return {}
+
+    def _contacts(self, inputs: tuple) -> list[ContactLoad]:
+        return [ContactLoad(*inputs[i:i + 4]) for i in range(0, 4 * N_CONTACTS, 4)]
+
+    def _outputs(self, contacts: list[ContactLoad]) -> tuple:
+        out = []
+        for c in contacts:
+            k = self.modes.kinematics(c.x, c.v)
+            out += (k.w, k.slope, k.w_rate, k.slope_rate)
+        return (*out, *self.modes.sensor(self.sensor_x))
+
+    def _initialize(self, inputs: tuple) -> tuple:
+        # At rest and undeformed, with the accelerations the initial loads give
+        # (MODEL.md sections 7 and 8: the master sets them before this call).
+        contacts = self._contacts(inputs)
+        self.modes.initialize(contacts)
+        return self._outputs(contacts)
+
+    def _step(self, t: float, dt: float, inputs: tuple) -> tuple:
+        contacts = self._contacts(inputs)
+        self.modes.step(dt, contacts)
+        return self._outputs(contacts)
+
+    def _physics_state(self) -> dict[str, Any]:
+        return self.modes.get_state()
+
+    def _set_physics_state(self, state: dict[str, Any]) -> None:
+        self.modes.set_state(state)
