@@ -7,8 +7,11 @@ process share ``sys.modules``, so nothing in one bundle may shadow the other.
 The physics modules import each other relatively (``from ..common.newmark
 import Newmark``), which is what lets them live under any package name.
 
-pythonfmu's builder imports the entry module and edits ``sys.path`` and
-``sys.modules``, so it runs in a subprocess. The FMUs are built in a temporary
+The model description needs no post-processing: the FMUs' base class
+(``common/fmi_slave.py``) writes units, ``ModelStructure`` and every variable's
+causality, variability and initial itself. pythonfmu's builder imports the
+entry module and edits ``sys.path`` and ``sys.modules``, so it runs in a
+subprocess. The FMUs are built in a temporary
 folder beside the destination and moved into place, one atomic rename each, only
 when both built. A hash of everything that goes into an FMU is stored inside it
 (``resources/<package>/source.sha256``); :func:`fmus_are_stale` compares it.
@@ -82,6 +85,10 @@ __all__ = ["{spec.slave_class}"]
 '''
 
 
+def _readme(spec: FmuSpec) -> Path:
+    return package_dir(spec.physics) / "README.md"
+
+
 def _bundle(spec: FmuSpec) -> dict[str, bytes]:
     """Every file of the FMU's Python bundle, by its path under ``resources/``."""
     files = {
@@ -104,6 +111,8 @@ def source_hash(spec: FmuSpec) -> str:
     h = hashlib.sha256()
     for name, data in sorted(_bundle(spec).items()):
         h.update(name.encode() + b"\0" + hashlib.sha256(data).digest())
+    if _readme(spec).exists():  # shipped as the FMU's documentation
+        h.update(hashlib.sha256(_readme(spec).read_bytes()).digest())
     h.update(Path(__file__).read_bytes())
     h.update(f"pythonfmu {pythonfmu.__version__}".encode())
     return h.hexdigest()
@@ -137,9 +146,8 @@ def _stage(spec: FmuSpec, root: Path) -> dict[str, str]:
     (stage / spec.package / HASH_FILE).write_text(source_hash(spec) + "\n")
     documentation = stage.parent / f"{spec.package}_documentation"
     documentation.mkdir()
-    readme = package_dir(spec.physics) / "README.md"
-    if readme.exists():
-        shutil.copy2(readme, documentation / "README.md")
+    if _readme(spec).exists():
+        shutil.copy2(_readme(spec), documentation / "README.md")
     return {
         "script": str(stage / f"{spec.entry_module}.py"),
         "package": str(stage / spec.package),

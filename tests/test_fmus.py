@@ -212,6 +212,46 @@ def test_readme_variable_table_is_the_model_description(fmu_dir, name, folder):
             assert float(start) == float(v.start), v.name
 
 
+def test_outputs_in_initialization_mode_are_those_of_the_exit(unzipped):
+    """InitialUnknowns: a tool may read them before exitInitializationMode."""
+    vehicle = Instance(unzipped["VehicleTire"], "VehicleTire", "vehicle")
+    bridge = Instance(unzipped["Bridge"], "Bridge", "bridge")
+    for fmu in (vehicle, bridge):
+        fmu.fmu.setupExperiment(startTime=0.0, stopTime=1.0)
+        fmu.fmu.enterInitializationMode()
+    vehicle.set({"tire_model": "NMST", "n_springs": 9, "x_start": 0.05})
+    load = vehicle.real(["contact.x", "contact.v", "contact.Fz", "contact.My"])
+    assert load[2] > 0.0
+    bridge.set(dict(zip(BRIDGE_IN, load, strict=True)))
+    early = [vehicle.outputs(), bridge.outputs()]
+    assert early[1][-1] < 0.0  # sensor.a: the load accelerates the bridge down
+    for fmu in (vehicle, bridge):
+        fmu.fmu.exitInitializationMode()
+    np.testing.assert_array_equal(vehicle.outputs(), early[0])
+    np.testing.assert_array_equal(bridge.outputs(), early[1])
+    vehicle.close()
+    bridge.close()
+
+
+def test_fmus_are_stale_when_missing_or_built_from_other_sources(fmu_dir, tmp_path):
+    import shutil
+    import zipfile
+
+    from cbv_cosim.build import fmus_are_stale
+
+    assert not fmus_are_stale(fmu_dir)
+    assert fmus_are_stale(tmp_path / "nothing here")
+    copy = tmp_path / "copy"
+    shutil.copytree(fmu_dir, copy)
+    with zipfile.ZipFile(fmu_dir / "Bridge.fmu") as src, \
+            zipfile.ZipFile(copy / "Bridge.fmu", "w") as dst:
+        for item in src.infolist():
+            data = src.read(item)
+            dst.writestr(item, b"0" * 64 + b"\n" if item.filename.endswith("source.sha256")
+                         else data)
+    assert fmus_are_stale(copy)
+
+
 # -- FMU states ----------------------------------------------------------------------------
 @pytest.mark.parametrize("name", list(CONTRACT))
 def test_state_restore_repeats_the_outputs_bit_for_bit(unzipped, rough_road, name):

@@ -26,6 +26,10 @@ first ``doStep`` is refused. A step whose Newton iteration does not converge is
 discarded with the state kept at the step's start: a smaller step may succeed.
 Restoring an FMU state taken before an error leaves the error state.
 
+Outputs asked for in Initialization Mode are computed from the values set so
+far, as ``exitInitializationMode`` would (FMI 2.0's InitialUnknowns), so a tool
+that exchanges them before exiting starts consistently.
+
 FMU states are complete: the variable values, the physics state (every array
 copied), the mode and the data read at initialization (the road profile), so a
 state restores bit for bit, also into a fresh instance after serialization.
@@ -137,11 +141,12 @@ class CosimSlave(Fmi2Slave):
             v.start if v.start is not None else (0 if v.type == "Integer" else 0.0)
             for v in self._table
         ]
-        self._vr = {v.name: i for i, v in enumerate(self._table)}
         self._types = {t: frozenset(i for i, v in enumerate(self._table) if v.type == t)
                        for t in _FMI_VARIABLES}
         self._real_inputs = frozenset(i for i in range(len(self._table))[self._input_slice]
                                       if self._table[i].type == "Real")
+        self._output_vrs = frozenset(range(len(self._table))[self._output_slice])
+        self._n_parameters = n_par
         for vr, row in enumerate(self._table):
             self.register_variable(self._fmi_variable(vr, row), nested=False)
         self._mode = INSTANTIATED
@@ -151,6 +156,8 @@ class CosimSlave(Fmi2Slave):
         self._time = 0.0  # communication point the next doStep must start from
         self._resources: dict[str, Any] = {}
         self._build_token: object | None = None  # identifies the built physics
+        self._build_key: tuple | None = None  # the parameters and times it was built for
+        self._stale = True  # Initialization Mode: a value changed since outputs were made
 
     # -- physics hooks (subclasses) ------------------------------------------------
     def _build(self, p: dict[str, Any], resources: dict[str, Any] | None) -> dict[str, Any]:
@@ -208,6 +215,7 @@ class CosimSlave(Fmi2Slave):
                 f"(set to {value!r} at t = {self._time:.9g} s)"
             )
         self._values[vr] = value
+        self._stale = True
 
     def _setter(self, type_: str, function: str, vrs, values, convert) -> None:
         try:
@@ -222,6 +230,9 @@ class CosimSlave(Fmi2Slave):
     def _getter(self, type_: str, function: str, vrs) -> list:
         values = self._values
         try:
+            if (self._mode == INITIALIZATION and self._stale
+                    and not self._output_vrs.isdisjoint(vrs)):
+                self._provisional_outputs()
             if self._types[type_].issuperset(vrs):
                 return [values[vr] for vr in vrs]
             bad = [vr for vr in vrs if vr not in self._types[type_]]
@@ -251,6 +262,7 @@ class CosimSlave(Fmi2Slave):
             stored = self._values
             for vr, value in zip(vrs, values):  # noqa: B905 - the runtime passes equal lengths
                 stored[vr] = value
+            self._stale = True
             return
         self._setter("Real", "fmi2SetReal", vrs, values, float)
 
@@ -269,6 +281,7 @@ class CosimSlave(Fmi2Slave):
             self._start_time = float(start_time)
             self._time = self._start_time
             self._stop_time = None if stop_time is None else float(stop_time)
+            self._stale = True
         except Exception as exc:  # noqa: BLE001
             self._fail(f"fmi2SetupExperiment: {exc}")
 
@@ -280,16 +293,42 @@ class CosimSlave(Fmi2Slave):
         if self._mode == FAILED:
             return
         try:
-            self._resources = self._build(self.parameters(), None)
-            self._build_token = object()
+            self._ensure_built()
             outputs = self._initialize(self._checked_inputs("exitInitializationMode"))
             self._write_outputs(outputs, self._start_time)
             self._time = self._start_time
             self._mode = STEPPING
         except Exception as exc:  # noqa: BLE001
-            self._values[self._output_slice] = [math.nan if self._table[i].type == "Real" else 0
-                                           for i in range(len(self._table))[self._output_slice]]
+            # Nothing valid to read: NaN rather than numbers a master could pass on.
+            self._values[self._output_slice] = [
+                math.nan if v.type == "Real" else 0 for v in self._table[self._output_slice]
+            ]
             self._fail(f"exitInitializationMode at t = {self._start_time:.9g} s: {exc}")
+
+    def _ensure_built(self) -> None:
+        """Build the physics unless it is built for these parameters and times already."""
+        key = (tuple(self._values[:self._n_parameters]), self._start_time, self._stop_time)
+        if self._build_token is None or key != self._build_key:
+            self._resources = self._build(self.parameters(), None)
+            self._build_token, self._build_key = object(), key
+
+    def _provisional_outputs(self) -> None:
+        """Outputs asked for in Initialization Mode (FMI 2.0 allows it: they are
+        InitialUnknowns): what exitInitializationMode would make of the values set
+        so far. A tool that exchanges them before exiting (libcosim does) then
+        starts the bridge under the vehicle's load. Errors are left to
+        exitInitializationMode, where parameters can no longer change."""
+        self._stale = False
+        try:
+            self._ensure_built()
+            outputs = self._initialize(self._checked_inputs("Initialization Mode"))
+            self._write_outputs(outputs, self._start_time)
+        except Exception as exc:  # noqa: BLE001
+            self._values[self._output_slice] = [
+                math.nan if v.type == "Real" else 0 for v in self._table[self._output_slice]
+            ]
+            self.log(f"{self.MODEL_IDENTIFIER}: outputs not available in Initialization Mode "
+                     f"yet: {exc}", Fmi2Status.warning)
 
     def do_step(self, current_time, step_size):
         if self._mode != STEPPING:
@@ -386,6 +425,8 @@ class CosimSlave(Fmi2Slave):
                     # rebuild from its parameters and its data, not from files.
                     self._build(self.parameters(), state["resources"])
                     self._build_token = object()
+                    self._build_key = (tuple(self._values[:self._n_parameters]),
+                                       *state["times"][:2])
                 self._set_physics_state(physics)
             self._resources = state["resources"]
             self._mode, self._failure = state["mode"], state["failure"]
