@@ -89,7 +89,102 @@ def monolithic_pt1() -> Table:
     return Table("Monolithic solver", [Row(figure, statistics.median(times), target, note=note)])
 
 
-SECTIONS: list[Callable[[], Table]] = [road_generation, monolithic_pt1]
+def fmu_steps() -> Table:
+    """One doStep (with its setReal/getReal) of each FMU through fmpy, and a state round trip."""
+    title = "FMU calls (median, microseconds)"
+    try:
+        from .bench_fmus import TARGETS_US, fmu_step_costs
+        from .cosim import ensure_fmus
+
+        costs = fmu_step_costs(ensure_fmus(None))
+    except ImportError as exc:
+        return Table(title, [_unavailable("FMU step costs", exc, None)])
+    rows = [Row(name, value, TARGETS_US.get(name), unit="us") for name, value in costs.items()]
+    return Table(title, rows)
+
+
+COSIM_REPEATS = 3
+ACCELERATIONS = ("none", "aitken", "iqn-ils")
+
+
+def _cosim_table(title: str, scenario: Scenario) -> Table:
+    """Monolithic, explicit and implicit wall times of one scenario, measured in one run.
+
+    Repeats are interleaved (every method once, then again) so that a change in
+    the machine's load hits all methods alike; the ratios use medians.
+    """
+    from .api import build_road
+    from .cosim import ensure_fmus, solve_cosim
+    from .monolithic import solve_monolithic
+
+    fmu_dir = ensure_fmus(None)
+    road = build_road(scenario)
+    variants = {
+        "monolithic": replace(scenario.coupling, method="monolithic"),
+        "explicit": replace(scenario.coupling, method="explicit"),
+    }
+    for acc in ACCELERATIONS:
+        variants[f"implicit {acc}"] = replace(
+            scenario.coupling, method="implicit", acceleration=acc
+        )
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    iterations: dict[str, float] = {}
+    for _ in range(COSIM_REPEATS):
+        for name, coupling in variants.items():
+            s = replace(scenario, coupling=coupling)
+            if name == "monolithic":
+                res = solve_monolithic(s, road)
+            else:
+                res = solve_cosim(s, road, fmu_dir=fmu_dir)
+            times[name].append(res.wall_time_s)
+            iterations[name] = res.coupling.get("iterations_mean") or 1.0
+    med = {name: statistics.median(t) for name, t in times.items()}
+    steps = scenario.n_steps
+    mono = med["monolithic"]
+    rows = [Row("monolithic wall time", mono, note=f"{1e6 * mono / steps:.0f} us/step")]
+    rows.append(
+        Row(
+            "explicit wall time",
+            med["explicit"],
+            note=f"{1e6 * med['explicit'] / steps:.0f} us/step",
+        )
+    )
+    for acc in ACCELERATIONS:
+        name = f"implicit {acc}"
+        rows.append(
+            Row(f"{name} wall time", med[name], note=f"{1e6 * med[name] / steps:.0f} us/step")
+        )
+    rows.append(Row("explicit / monolithic", med["explicit"] / mono, 1.5, unit="x"))
+    rows.append(Row("implicit iqn-ils / monolithic", med["implicit iqn-ils"] / mono, 2.5, unit="x"))
+    for acc in ACCELERATIONS:
+        target = 3.0 if acc == "iqn-ils" else None
+        rows.append(
+            Row(f"iterations per step, {acc}", iterations[f"implicit {acc}"], target, unit="it")
+        )
+    return Table(title, rows)
+
+
+def cosim_pt1() -> Table:
+    """The paper's PT1: RNMST 250 springs, dt 1 ms, 5 s simulated."""
+    return _cosim_table("Co-simulation, PT1 (class A, 5 m/s, 5 s)", pt1_scenario("implicit"))
+
+
+def cosim_pt2() -> Table:
+    """The paper's PT2: filtered noise, class A, 20 m/s (the 1.25 s crossing)."""
+    s = pt1_scenario("implicit")
+    s = replace(
+        s, vehicle=replace(s.vehicle, speed=20.0), road=replace(s.road, type="filtered_noise")
+    )
+    return _cosim_table("Co-simulation, PT2 (class A, 20 m/s, 1.25 s)", s)
+
+
+SECTIONS: list[Callable[[], Table]] = [
+    road_generation,
+    monolithic_pt1,
+    fmu_steps,
+    cosim_pt1,
+    cosim_pt2,
+]
 
 
 def run_bench(echo: Callable[[str], None] = print) -> list[Table]:

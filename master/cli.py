@@ -80,8 +80,11 @@ def main() -> None:
 def build(out_dir: Path) -> None:
     """Write VehicleTire.fmu and Bridge.fmu (and the system description files)."""
     from .build import build_fmus
+    from .system_files import write_system_files
 
-    written = build_fmus(out_dir)
+    written = dict(build_fmus(out_dir) or {})
+    # The system files embed the FMUs just built: write them after every build.
+    written.update(write_system_files(out_dir))
     for name, path in (written or {}).items():
         click.echo(f"{name}: {path}")
 
@@ -155,6 +158,51 @@ def summary_lines(results, out_dir: Path, written: Sequence[Path]) -> list[str]:
     lines.append(f"wall time {results.wall_time_s:.3g} s")
     lines.append(f"results in {out_dir}: {', '.join(p.name for p in written)}")
     return lines
+
+
+@main.command()
+@click.argument("sweep_file", metavar="SWEEP.toml",
+                type=click.Path(dir_okay=False, path_type=Path))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for results.parquet  [default: results/<sweep name>]")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Run on this Dask scheduler, e.g. tcp://host:8786  [default: a local cluster]")
+@click.option("--workers", type=click.IntRange(min=1),
+              help="Worker processes of the local cluster  [default: one per core]")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar, no summary.")
+def sweep(sweep_file: Path, out_dir: Path | None, scheduler: str | None,
+          workers: int | None, quiet: bool) -> None:
+    """Run every combination of a sweep file's axes, times its seeds, on Dask.
+
+    Writes one row per task to DIR/results.parquet (and results.csv). Failed tasks
+    are rows with status "error"; the command then exits with status 1.
+    """
+    from . import sweep as sweeps
+
+    if scheduler and workers:
+        raise click.UsageError("--workers sizes the local cluster; with --scheduler, "
+                               "start workers with 'dask worker ADDRESS'")
+    tasks = sweeps.plan_tasks(sweeps.load_sweep(sweep_file))  # every task checked: nothing ran
+    try:
+        sweeps.require_extra()
+    except sweeps.MissingExtraError as exc:
+        raise click.ClickException(str(exc)) from None
+    fmus = sweeps.prepare_fmus(tasks)  # solvers installed; FMUs built once, here
+    out_dir = out_dir if out_dir is not None else Path("results") / sweep_file.stem
+    out_dir.mkdir(parents=True, exist_ok=True)  # an unwritable folder fails before the runs
+    outcome = sweeps.run_tasks(tasks, fmus=fmus, scheduler=scheduler, workers=workers,
+                               progress=not quiet)
+    written = sweeps.save_table(outcome.table, out_dir)
+    if not quiet:
+        for line in sweeps.summary_lines(outcome, written):
+            click.echo(line)
+    failed = outcome.failed
+    if len(failed):
+        first = failed.iloc[0]
+        raise click.ClickException(
+            f"{len(failed)} of {len(outcome.table)} tasks failed (first: task {first['task']}: "
+            f"{first['error']}); all rows are in {written[0]}"
+        )
 
 
 @main.command()

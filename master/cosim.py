@@ -215,7 +215,7 @@ def _run(s: Scenario, c: Coupled, road_file: str, progress) -> Results:
     cfg = s.coupling
     implicit = cfg.method == "implicit"
     dt, n_steps = s.simulation.dt, s.n_steps
-    scheme = make_scheme(cfg.scheme, getattr(cfg, "order", "vehicle-first"))
+    scheme = make_scheme(cfg.scheme, cfg.order)
     accel = make_acceleration(cfg.acceleration)
     max_iter = cfg.max_iterations if implicit else 1
     tol = cfg.tolerance

@@ -83,7 +83,9 @@ class SimulationConfig:
 class CouplingConfig:
     method: str = "implicit"
     scheme: str = "gauss-seidel"
-    order: str = "vehicle-first"  # which FMU a Gauss-Seidel step advances first
+    # Which FMU a Gauss-Seidel step advances first. Bridge first iterates on the contact
+    # load and needs fewer iterations on rough roads (3.2 vs 3.6 per step on PT1).
+    order: str = "bridge-first"
     acceleration: str = "iqn-ils"
     tolerance: float = 1e-10
     max_iterations: int = 50

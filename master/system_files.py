@@ -1,0 +1,297 @@
+"""System description files for other co-simulation tools: the FMU pair, its
+connections and the paper's parameters as an SSP 1.0 package (``CBV.ssp``) and
+as an Open Simulation Platform configuration (``OspSystemStructure.xml``).
+
+Both are written beside the FMUs, with the road profile the vehicle reads
+(``road.csv``). Connector lists are read from the FMUs' own model descriptions,
+so the files always match the FMUs they sit beside; connections and parameter
+values are the master's (:mod:`.cosim`), so another tool runs the same system.
+
+The road file: the vehicle FMU opens ``road_file`` at initialization as a plain
+path, relative paths against the host process's current folder. No host resolves
+a String parameter against the system file: fmpy's ``simulate_ssp`` unpacks the
+``.ssp`` and each FMU into fresh temporary folders without changing the current
+folder, libcosim extracts FMUs into its own cache, and both pass the value to the
+FMU verbatim. A path relative to the package would therefore point nowhere. Both
+files give the absolute path of ``road.csv`` beside them, which works wherever a
+tool unpacks the package; ``CBV.ssp`` also carries the same profile as
+``resources/road.csv``, so that a copy moved elsewhere can be pointed at it
+(or the files rewritten with :func:`write_system_files`).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+from fmpy import read_model_description
+
+from .cosim import (
+    BRIDGE_IN,
+    BRIDGE_OUT,
+    VEHICLE_IN,
+    VEHICLE_OUT,
+    bridge_parameters,
+    vehicle_parameters,
+)
+from .road import road_for_scenario
+from .scenario import Scenario
+from .vehicle_tire.road import read_road_csv, write_road_csv
+
+SSP_FILE = "CBV.ssp"
+OSP_FILE = "OspSystemStructure.xml"
+ROAD_FILE = "road.csv"
+SYSTEM_NAME = "CBV"
+
+# Instance name -> model identifier (FMU file <identifier>.fmu), as in the master.
+COMPONENTS = {"vehicle": "VehicleTire", "bridge": "Bridge"}
+
+# (start element, start connector, end element, end connector): MODEL.md section 8.
+CONNECTIONS = tuple(
+    [("vehicle", out, "bridge", inp) for out, inp in zip(VEHICLE_OUT, BRIDGE_IN, strict=True)]
+    + [("bridge", out, "vehicle", inp) for out, inp in zip(BRIDGE_OUT, VEHICLE_IN, strict=True)]
+)
+
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV_NS = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+OSPA_NS = "http://opensimulationplatform.com/SSP/OSPAnnotations"
+OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
+for _prefix, _uri in (("ssd", SSD_NS), ("ssc", SSC_NS), ("ssv", SSV_NS), ("osp", OSPA_NS)):
+    ET.register_namespace(_prefix, _uri)
+
+# FMI 2.0 causalities that are SSP connector kinds (locals and independents are not).
+_KINDS = frozenset({"parameter", "calculatedParameter", "input", "output"})
+_BASE_UNITS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+
+def _q(ns: str, tag: str) -> str:
+    return f"{{{ns}}}{tag}"
+
+
+def _text(value: object) -> str:
+    """A value as XML text: floats exactly (``repr`` round-trips), the rest as is."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def system_parameters(scenario: Scenario, road_file: str) -> dict[str, dict[str, object]]:
+    """Parameter values per instance: exactly what the master sets (:mod:`.cosim`)."""
+    return {
+        "vehicle": vehicle_parameters(scenario, road_file),
+        "bridge": bridge_parameters(scenario),
+    }
+
+
+def _descriptions(fmu_dir: Path) -> dict[str, object]:
+    out = {}
+    for instance, identifier in COMPONENTS.items():
+        path = fmu_dir / f"{identifier}.fmu"
+        if not path.is_file():
+            raise FileNotFoundError(f"{path} not found: build the FMUs first (cbv build)")
+        out[instance] = read_model_description(str(path))
+    return out
+
+
+def _variables(description, names) -> dict[str, object]:
+    variables = {v.name: v for v in description.modelVariables}
+    missing = [name for name in names if name not in variables]
+    if missing:
+        raise ValueError(
+            f"{description.modelName}.fmu has no variable {', '.join(missing)}: "
+            "the FMU and the master disagree on CONTRACT.md"
+        )
+    return variables
+
+
+# -- SSP 1.0 ---------------------------------------------------------------------------
+def _ssv(name: str, values: dict[str, object], variables: dict[str, object]) -> bytes:
+    """A parameter set (``.ssv``) with bare variable names, for a component binding."""
+    root = ET.Element(_q(SSV_NS, "ParameterSet"), version="1.0", name=name)
+    parameters = ET.SubElement(root, _q(SSV_NS, "Parameters"))
+    for key, value in values.items():
+        parameter = ET.SubElement(parameters, _q(SSV_NS, "Parameter"), name=key)
+        ET.SubElement(parameter, _q(SSV_NS, variables[key].type), value=_text(value))
+    return _xml_bytes(root)
+
+
+def _ssd(descriptions: dict, stop_time: float, dt: float) -> bytes:
+    root = ET.Element(_q(SSD_NS, "SystemStructureDescription"), version="1.0", name=SYSTEM_NAME,
+                      generationTool="cbv-cosim")
+    system = ET.SubElement(root, _q(SSD_NS, "System"), name=SYSTEM_NAME, description=(
+        "Quarter car on a tire footprint (VehicleTire) crossing a modal bridge (Bridge); "
+        "contact kinematics and load exchanged every communication step"))
+    elements = ET.SubElement(system, _q(SSD_NS, "Elements"))
+    units: dict[str, object] = {}
+    for instance, identifier in COMPONENTS.items():
+        description = descriptions[instance]
+        component = ET.SubElement(
+            elements, _q(SSD_NS, "Component"), name=instance,
+            type="application/x-fmu-sharedlibrary", source=f"resources/{identifier}.fmu")
+        connectors = ET.SubElement(component, _q(SSD_NS, "Connectors"))
+        for v in description.modelVariables:
+            if v.causality not in _KINDS:
+                continue
+            connector = ET.SubElement(connectors, _q(SSD_NS, "Connector"), name=v.name,
+                                      kind=v.causality)
+            attributes = {"unit": v.unit} if v.type == "Real" and v.unit else {}
+            ET.SubElement(connector, _q(SSC_NS, v.type), attributes)
+        for unit in description.unitDefinitions:
+            units.setdefault(unit.name, unit)
+        bindings = ET.SubElement(component, _q(SSD_NS, "ParameterBindings"))
+        ET.SubElement(bindings, _q(SSD_NS, "ParameterBinding"), source=f"resources/{instance}.ssv")
+    connections = ET.SubElement(system, _q(SSD_NS, "Connections"))
+    for start_element, start, end_element, end in CONNECTIONS:
+        ET.SubElement(connections, _q(SSD_NS, "Connection"), startElement=start_element,
+                      startConnector=start, endElement=end_element, endConnector=end)
+    if units:
+        unit_list = ET.SubElement(root, _q(SSD_NS, "Units"))
+        for name, unit in sorted(units.items()):
+            element = ET.SubElement(unit_list, _q(SSC_NS, "Unit"), name=name)
+            base = unit.baseUnit
+            exponents = {k: str(getattr(base, k)) for k in _BASE_UNITS if getattr(base, k)}
+            if base.factor != 1.0:
+                exponents["factor"] = repr(float(base.factor))
+            if base.offset != 0.0:
+                exponents["offset"] = repr(float(base.offset))
+            ET.SubElement(element, _q(SSC_NS, "BaseUnit"), exponents)
+    experiment = ET.SubElement(root, _q(SSD_NS, "DefaultExperiment"), startTime="0.0",
+                               stopTime=repr(float(stop_time)))
+    # SSP 1.0 has no step size; libcosim's SSP loader reads it from its annotation.
+    annotations = ET.SubElement(experiment, _q(SSD_NS, "Annotations"))
+    annotation = ET.SubElement(annotations, _q(SSC_NS, "Annotation"),
+                               type="com.opensimulationplatform")
+    algorithm = ET.SubElement(annotation, _q(OSPA_NS, "Algorithm"))
+    ET.SubElement(algorithm, _q(OSPA_NS, "FixedStepAlgorithm"), baseStepSize=repr(float(dt)))
+    return _xml_bytes(root)
+
+
+def write_ssp(path: Path, fmu_dir: Path, descriptions: dict, values: dict, road: Path | None,
+              stop_time: float, dt: float) -> Path:
+    """Write the SSP package: SystemStructure.ssd, both FMUs, the .ssv files, the road."""
+    members = {"SystemStructure.ssd": _ssd(descriptions, stop_time, dt)}
+    for instance, description in descriptions.items():
+        variables = _variables(description, values[instance])
+        members[f"resources/{instance}.ssv"] = _ssv(instance, values[instance], variables)
+    files = {f"resources/{identifier}.fmu": fmu_dir / f"{identifier}.fmu"
+             for identifier in COMPONENTS.values()}
+    if road is not None:
+        files[f"resources/{ROAD_FILE}"] = road
+    with _atomic(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name, data in members.items():
+            zf.writestr(name, data)
+        for name, source in files.items():
+            # FMUs are zip files already: stored, not compressed twice.
+            compression = zipfile.ZIP_STORED if name.endswith(".fmu") else zipfile.ZIP_DEFLATED
+            zf.write(source, name, compress_type=compression)
+    return path
+
+
+# -- Open Simulation Platform (libcosim) ------------------------------------------------
+def _osp(descriptions: dict, values: dict, stop_time: float, dt: float) -> bytes:
+    """OspSystemStructure.xml in libcosim's format (schema: libcosim's
+    ``data/xsd/OspSystemStructure.xsd``), elements in that schema's order."""
+    root = ET.Element("OspSystemStructure", xmlns=OSP_NS, version="0.1")
+    ET.SubElement(root, "StartTime").text = "0.0"
+    ET.SubElement(root, "EndTime").text = repr(float(stop_time))
+    ET.SubElement(root, "BaseStepSize").text = repr(float(dt))
+    ET.SubElement(root, "Algorithm").text = "fixedStep"
+    simulators = ET.SubElement(root, "Simulators")
+    for instance, identifier in COMPONENTS.items():
+        # A relative source is resolved against this file's folder.
+        simulator = ET.SubElement(simulators, "Simulator", name=instance,
+                                  source=f"{identifier}.fmu")
+        initial = ET.SubElement(simulator, "InitialValues")
+        variables = _variables(descriptions[instance], values[instance])
+        for key, value in values[instance].items():
+            item = ET.SubElement(initial, "InitialValue", variable=key)
+            ET.SubElement(item, variables[key].type, value=_text(value))
+    connections = ET.SubElement(root, "Connections")
+    for start_element, start, end_element, end in CONNECTIONS:
+        connection = ET.SubElement(connections, "VariableConnection")
+        ET.SubElement(connection, "Variable", simulator=start_element, name=start,
+                      causality="output")
+        ET.SubElement(connection, "Variable", simulator=end_element, name=end,
+                      causality="input")
+    return _xml_bytes(root)
+
+
+def write_osp(path: Path, descriptions: dict, values: dict, stop_time: float,
+              dt: float) -> Path:
+    """Write the OSP configuration; its FMU sources are the files beside it."""
+    with _atomic(path) as tmp:
+        tmp.write_bytes(_osp(descriptions, values, stop_time, dt))
+    return path
+
+
+# -- the front door -----------------------------------------------------------------------
+def write_system_files(
+    fmu_dir: Path, road_file: Path | None = None, scenario: Scenario | None = None
+) -> dict[str, Path]:
+    """Write ``CBV.ssp``, ``OspSystemStructure.xml`` and ``road.csv`` beside the FMUs.
+
+    ``scenario`` (default: the paper's PT1 case, :class:`Scenario`) gives the
+    parameters, the stop time and the step size; ``road_file`` is an ``x,z`` CSV to
+    use instead of the scenario's road (generated with :func:`road_for_scenario`;
+    none for a flat road). Returns ``{"ssp": .., "osp": .., "road": ..}``.
+    """
+    fmu_dir = Path(fmu_dir).resolve()
+    s = Scenario() if scenario is None else scenario
+    descriptions = _descriptions(fmu_dir)
+    road = _write_road(fmu_dir, s, None if road_file is None else Path(road_file))
+    values = system_parameters(s, "" if road is None else str(road))
+    stop_time, dt = s.stop_time, s.simulation.dt
+    written = {
+        "ssp": write_ssp(fmu_dir / SSP_FILE, fmu_dir, descriptions, values, road, stop_time, dt),
+        "osp": write_osp(fmu_dir / OSP_FILE, descriptions, values, stop_time, dt),
+    }
+    if road is not None:
+        written["road"] = road
+    return written
+
+
+def _write_road(fmu_dir: Path, s: Scenario, road_file: Path | None) -> Path | None:
+    target = fmu_dir / ROAD_FILE
+    if road_file is not None:
+        read_road_csv(road_file)  # refuse a malformed profile here, not in another tool
+        if road_file.resolve() != target:
+            shutil.copyfile(road_file, target)
+        return target
+    if s.road.type == "flat":
+        target.unlink(missing_ok=True)
+        return None
+    profile = road_for_scenario(s)
+    with _atomic(target) as tmp:
+        write_road_csv(tmp, profile.x, profile.z)
+    return target
+
+
+@contextmanager
+def _atomic(path: Path) -> Iterator[Path]:
+    """A temporary file beside ``path``, renamed onto it when the block succeeds: a
+    reader never sees half a file, a failed write leaves the old one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        yield tmp
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _xml_bytes(root: ET.Element) -> bytes:
+    ET.indent(root)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
+
+
+__all__ = [
+    "COMPONENTS", "CONNECTIONS", "OSP_FILE", "ROAD_FILE", "SSP_FILE", "system_parameters",
+    "write_osp", "write_ssp", "write_system_files",
+]
