@@ -205,6 +205,15 @@ def sweep(sweep_file: Path, out_dir: Path | None, scheduler: str | None,
         )
 
 
+def _register_paper() -> None:
+    from .paper import paper_command
+
+    main.add_command(paper_command)
+
+
+_register_paper()
+
+
 @main.command()
 def bench() -> None:
     """Print the performance figures beside their targets."""
