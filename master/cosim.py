@@ -14,6 +14,7 @@ import the FMUs' physics.
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 import time
@@ -70,6 +71,15 @@ def bridge_parameters(s: Scenario) -> dict[str, object]:
     }
 
 
+def _finite(values: np.ndarray, names: list[str], fmu: str, t: float) -> np.ndarray:
+    """The outputs, unless one is NaN or infinite: then stop before it spreads."""
+    if not math.isfinite(values.sum()):
+        bad = ", ".join(f"{n} = {v}" for n, v in zip(names, values, strict=True)
+                        if not math.isfinite(v))
+        raise CouplingError(f"non-finite output of the {fmu} FMU at t = {t:.9g} s: {bad}", t)
+    return values
+
+
 class Coupled:
     """The two FMU instances and the signal sets the master exchanges."""
 
@@ -84,12 +94,12 @@ class Coupled:
     def step_vehicle(self, t: float, dt: float, y: np.ndarray) -> np.ndarray:
         self.vehicle.write(self.v_in, y)
         self.vehicle.do_step(t, dt)
-        return self.vehicle.read(self.v_out)
+        return _finite(self.vehicle.read(self.v_out), self.v_out.names, "vehicle", t + dt)
 
     def step_bridge(self, t: float, dt: float, z: np.ndarray) -> np.ndarray:
         self.bridge.write(self.b_in, z)
         self.bridge.do_step(t, dt)
-        return self.bridge.read(self.b_out)
+        return _finite(self.bridge.read(self.b_out), self.b_out.names, "bridge", t + dt)
 
     def save(self):
         return self.vehicle.get_state(), self.bridge.get_state()
@@ -254,11 +264,6 @@ def _run(s: Scenario, c: Coupled, road_file: str, progress) -> Results:
                 if k > 1:
                     c.restore(checkpoint)
                 x_tilde = scheme.evaluate(c, t, dt, x)
-                if not np.all(np.isfinite(x_tilde)):
-                    raise CouplingError(
-                        f"non-finite coupling data at t = {t + dt:.9g} s: {x_tilde.tolist()}",
-                        t + dt,
-                    )
                 if not implicit:
                     break
                 np.maximum(scale, np.abs(x_tilde), out=scale)
@@ -283,12 +288,8 @@ def _run(s: Scenario, c: Coupled, road_file: str, progress) -> Results:
             record(n + 1, (n + 1) * dt, k, residual if implicit else 0.0)
             if progress is not None and (n + 1) % PROGRESS_EVERY == 0:
                 progress(PROGRESS_EVERY, {"iterations": k})
-    except FMICallException as exc:
-        runner = c.bridge if c.bridge.messages and not c.vehicle.messages else c.vehicle
-        for r in (c.vehicle, c.bridge):
-            if any(status >= 2 for status, _ in r.messages):
-                runner = r
-        raise runner.error(exc, t + dt) from None
+    except FMICallException as exc:  # a call the runner does not wrap (reads, writes)
+        raise CouplingError(f"FMU call failed at t = {t + dt:.9g} s: {exc}", t + dt) from None
     if progress is not None and n_steps % PROGRESS_EVERY:
         progress(n_steps % PROGRESS_EVERY, {})
     if unconverged:

@@ -148,23 +148,41 @@ class FmuRunner:
 
     # -- life cycle ----------------------------------------------------------------
     def setup(self, start_time: float, stop_time: float) -> None:
-        self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        try:
+            self.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
+        except FMICallException as exc:
+            raise self.error(exc, start_time) from None
         self.time = start_time
 
     def enter_initialization(self) -> None:
-        self.fmu.enterInitializationMode()
+        try:
+            self.fmu.enterInitializationMode()
+        except FMICallException as exc:
+            raise self.error(exc, self.time) from None
 
     def exit_initialization(self) -> None:
-        self.fmu.exitInitializationMode()
+        try:
+            self.fmu.exitInitializationMode()
+        except FMICallException as exc:
+            raise self.error(exc, self.time) from None
 
     def do_step(self, t: float, dt: float) -> None:
-        self._do_step(self.component, t, dt, 1)
+        try:
+            self._do_step(self.component, t, dt, 1)
+        except FMICallException as exc:
+            raise self.error(exc, t + dt) from None
 
     def get_state(self):
-        return self.fmu.getFMUstate()
+        try:
+            return self.fmu.getFMUstate()
+        except FMICallException as exc:
+            raise self.error(exc) from None
 
     def set_state(self, state) -> None:
-        self.fmu.setFMUstate(state)
+        try:
+            self.fmu.setFMUstate(state)
+        except FMICallException as exc:
+            raise self.error(exc) from None
 
     def free_state(self, state) -> None:
         self.fmu.freeFMUstate(state)

@@ -168,15 +168,23 @@ def test_nan_reaching_an_fmu_is_an_error_naming_the_time(fmu_dir, monkeypatch):
 
 
 def test_nan_coming_out_of_an_fmu_is_an_error_naming_the_time(fmu_dir, monkeypatch):
-    from cbv_cosim import cosim
+    from cbv_cosim import fmu_runner
 
-    original = cosim.Coupled.step_bridge
+    # The bridge FMU starts answering NaN once it has stepped past t = 0.02 s.
+    original_step, original_read = fmu_runner.FmuRunner.do_step, fmu_runner.FmuRunner.read
 
-    def broken(self, t, dt, z):
-        y = original(self, t, dt, z)
-        return np.full_like(y, np.nan) if t >= 0.02 else y
+    def step(self, t, dt):
+        self.time = t + dt
+        return original_step(self, t, dt)
 
-    monkeypatch.setattr(cosim.Coupled, "step_bridge", broken)
+    def read(self, signals):
+        values = original_read(self, signals)
+        if self.instance_name == "bridge" and self.time > 0.0205:
+            values[0] = np.nan
+        return values
+
+    monkeypatch.setattr(fmu_runner.FmuRunner, "do_step", step)
+    monkeypatch.setattr(fmu_runner.FmuRunner, "read", read)
     s = _scenario(stop=0.05)
-    with pytest.raises(CouplingError, match=r"t = 0\.021"):
+    with pytest.raises(CouplingError, match=r"bridge FMU at t = 0\.021 s: contact\[1\]\.w = nan"):
         solve_cosim(s, road_for_scenario(s), fmu_dir=fmu_dir)
