@@ -12,7 +12,7 @@ import json
 import subprocess
 import sys
 import time
-import types
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -422,16 +422,14 @@ def test_bench_defaults_are_pt1():
     assert (s.tire.model, s.tire.n_springs) == ("RNMST", 250)
 
 
-def test_build_calls_build_fmus(tmp_path, capsys, monkeypatch):
-    calls = []
-
-    def build_fmus(out_dir):
-        calls.append(out_dir)
-        return {"VehicleTire": out_dir / "VehicleTire.fmu", "Bridge": out_dir / "Bridge.fmu"}
-
-    fake_module = types.SimpleNamespace(build_fmus=build_fmus)
-    monkeypatch.setitem(sys.modules, "cbv_cosim.build", fake_module)
-    status, out, err = cbv(capsys, "build", "--out", str(tmp_path / "fmus"))
+def test_build_writes_the_fmus_and_the_system_files(tmp_path, capsys):
+    out_dir = tmp_path / "fmus"
+    status, out, err = cbv(capsys, "build", "--out", str(out_dir))
     assert status == 0, err
-    assert calls == [tmp_path / "fmus"]
-    assert "VehicleTire.fmu" in out and "Bridge.fmu" in out
+    names = {"VehicleTire.fmu", "Bridge.fmu", "CBV.ssp", "OspSystemStructure.xml", "road.csv"}
+    assert names <= {p.name for p in out_dir.iterdir()}
+    for name in names:
+        assert name in out
+    with zipfile.ZipFile(out_dir / "CBV.ssp") as ssp:
+        packed = set(ssp.namelist())
+    assert {"SystemStructure.ssd", "resources/VehicleTire.fmu", "resources/Bridge.fmu"} <= packed
