@@ -6,6 +6,12 @@ It uses the FMU folders' physics (quarter car, contact models, road sampling,
 modal beam, Newmark), never a copy. The interface kinematics are the same linear
 patch the co-simulation exchanges (MODEL.md section 8); ``patch = "exact"``
 instead evaluates the beam under every spring, so the patch error can be measured.
+
+Where a spring touches down with a positive compression rate its force jumps
+(MODEL.md section 4); if a step's solution sits on such a jump, Newton cycles
+between the two sides. With the linear patch that step is then solved by a block
+iteration that reaches the solution of the law's closed graph (docs/MODEL.md,
+"Choices beyond the model"); Newton stays the method of every other step.
 """
 
 from __future__ import annotations
@@ -24,10 +30,14 @@ from .scenario import Scenario
 from .vehicle_tire.contact import make_contact
 from .vehicle_tire.quarter_car import QuarterCar
 from .vehicle_tire.road import RoadProfile
-from .vehicle_tire.vehicle import Footprint, VehicleTire
+from .vehicle_tire.vehicle import BridgeKinematics, Footprint, VehicleOutputs, VehicleTire
 
 NEWTON_TOL = 1e-13  # on every displacement unknown (m; modal coordinates in m too)
 NEWTON_MAX_ITER = 60
+# Fallback at a touchdown: the modal iterate (which fixes the four interface
+# kinematics) must change by at most this, relative, between block iterations.
+BLOCK_TOL = 1e-13
+BLOCK_MAX_ITER = 300
 PROGRESS_EVERY = 100
 
 
@@ -85,12 +95,110 @@ class CoupledSystem:
         return P, Pd
 
 
+def _newton_cycles(du: np.ndarray, du_prev: np.ndarray | None) -> bool:
+    """Whether Newton's last two corrections undo each other: the two-cycle of Newton
+    across a jump of the spring law (each side's linearization points to the other)."""
+    if du_prev is None:
+        return False
+    size = float(np.max(np.abs(du)))
+    return size > 0.0 and float(np.max(np.abs(du + du_prev))) <= 0.1 * size
+
+
+class _BlockStep:
+    """One step solved by blocks, vehicle then bridge, on the linear patch (MODEL.md
+    section 8): the fallback where Newton cycles across a touchdown jump.
+
+    The vehicle block is :meth:`VehicleTire.step` itself, the safeguarded scalar solve
+    that takes the closed graph of the spring law where it jumps, against the bridge
+    kinematics at the contact centre of the current modal iterate (the four values
+    the co-simulation exchanges). The bridge block is the exact solve of the
+    decoupled modal rows under the resulting ``(Fz_bridge, My)``. It is the Gauss-
+    Seidel fixed point of an implicit co-simulation step, relaxed by a fixed
+    ``omega = 1/(1 + rho)``: ``rho`` bounds the loop gain, the wheel's dynamic
+    stiffness ``S`` (the most the vehicle can answer a road displacement with, when
+    a touching spring pins the wheel to the road) plus four times the tire's tangent
+    stiffness (the springs around it), times the largest modal compliance under a
+    spring. The vehicle's answer is monotone and the bridge's compliance symmetric
+    positive, so (up to the small convective terms of the rates) the block map's
+    gain lies in ``[-rho_true, 0]``; the relaxed map then contracts for any
+    ``rho_true < 2 rho + 1``, without a line search or a Jacobian. Its fixed point is
+    the step's closed-graph solution, unique because the system is monotone.
+    """
+
+    def __init__(self, vehicle: VehicleTire, system: CoupledSystem, A: np.ndarray, dt: float):
+        self.vehicle, self.system, self.dt = vehicle, system, dt
+        self.A_q = np.diag(A)[2:].copy()
+        self.S = vehicle.wheel_stiffness(dt)
+        self.c0 = Newmark(dt).c0
+
+    def solve(self, i: int, x_c: float, U, V, Acc, hv: np.ndarray, b: np.ndarray,
+              q: np.ndarray, P: np.ndarray, tangent: float):
+        """The step-end ``u`` (vehicle then modes), the vehicle's outputs and the
+        number of block iterations; ``q`` starts the iteration, ``tangent`` is the tire's
+        tangent stiffness ``-dFz/du_t - c0 dFz/dv_t`` near the solution."""
+        vehicle, dt, c0 = self.vehicle, self.dt, self.c0
+        t = i * dt
+        vehicle.set_state({
+            "t": (i - 1) * dt, "clock": (0.0, dt, i - 1),  # t_new = i dt, as here
+            "u": U[:2], "v": V[:2], "a": Acc[:2], "bridge": (0.0, 0.0, 0.0, 0.0),
+            "outputs": None,
+        })
+        start = vehicle.get_state()
+        phi, dphi, ddphi = self.system.beam.shapes(x_c)
+        speed = self.system.speed
+        b_q, hv_q, A_q = b[2:], hv[2:], self.A_q
+        compliance = float(np.max((P * P) @ (1.0 / A_q))) if P.any() else 0.0
+        omega = 1.0 / (1.0 + (self.S + 4.0 * tangent) * compliance)
+        for k in range(1, BLOCK_MAX_ITER + 1):
+            q_rate = c0 * q + hv_q
+            slope = float(dphi @ q)
+            kinematics = BridgeKinematics(
+                w=float(phi @ q), slope=slope,
+                w_rate=float(phi @ q_rate) + speed * slope,
+                slope_rate=float(dphi @ q_rate) + speed * float(ddphi @ q),
+            )
+            if k > 1:
+                vehicle.set_state(start)
+            out = vehicle.step(dt, kinematics)
+            q_new = (b_q - phi * out.Fz_bridge - dphi * out.My) / A_q
+            change = float(np.max(np.abs(q_new - q)))
+            if change <= BLOCK_TOL * float(np.max(np.abs(q_new))):
+                # The bridge rows hold exactly under the load the vehicle reports.
+                return np.concatenate((vehicle.u, q_new)), out, k
+            q = q + omega * (q_new - q)
+        raise ConvergenceError(
+            f"monolithic block iteration at a touchdown did not converge at t = {t:.9g} s "
+            f"(last modal change {change:.3g} m)", t
+        )
+
+
+def _contact_row(forces, on: np.ndarray, contact) -> tuple:
+    """``Fz, Fx, My, stiffness, n_active, Fz_bridge`` and the spring forces of a step."""
+    on_load = forces.Fz_i * on
+    return (forces.Fz, contact.horizontal_force(forces), on_load @ contact.xi,
+            forces.stiffness, forces.n_active, on_load.sum(), forces.f)
+
+
+def _outputs_row(out: VehicleOutputs) -> tuple:
+    return (out.Fz, out.Fx, out.My, out.stiffness, out.n_active, out.Fz_bridge,
+            out.spring_forces)
+
+
 def solve_monolithic(
     scenario: Scenario,
     road: RoadProfile | None,
     progress: Callable[[int, dict], None] | None = None,
 ) -> Results:
-    """Run a scenario through the monolithic Newmark/Newton solver."""
+    """Run a scenario through the monolithic Newmark/Newton solver.
+
+    Each step is Newton on the full system with the exact Jacobian. A step where
+    Newton cycles across a touchdown jump of the spring law is, with the linear
+    patch, solved by :class:`_BlockStep` instead (``results.coupling["fallback_steps"]``
+    counts them). With ``patch = "exact"`` the beam under each spring does not reduce
+    to the four interface values the block iteration exchanges: there such a step
+    raises :class:`ConvergenceError` naming its time, like any step that does not
+    converge.
+    """
     wall0 = time.perf_counter()
     sim, veh = scenario.simulation, scenario.vehicle
     car, footprint, beam = build_models(scenario, road)
@@ -130,22 +238,23 @@ def solve_monolithic(
     # Sensor and contact-centre readings in one product per step.
     probe = np.zeros((2 + m, 2))
 
-    def record(i: int, t: float, x_c: float, forces, iters: int) -> None:
+    def record(i: int, t: float, x_c: float, row: tuple, iters: int) -> None:
         probe[2:, 0] = sensor_phi
         probe[2:, 1] = beam.shapes(x_c)[0]
         w_mid, w_contact = U @ probe
-        on_load = forces.Fz_i * footprint.on_bridge(x_c)
+        Fz, Fx, My, stiffness, n_active, Fz_bridge, f = row
         table[i] = (
             t, x_c, U[0], V[0], Acc[0], U[1], V[1], Acc[1],
             w_mid, V @ probe[:, 0], Acc @ probe[:, 0],
-            forces.Fz, contact.horizontal_force(forces), on_load @ xi,
-            forces.stiffness, forces.n_active, on_load.sum(), w_contact, iters,
+            Fz, Fx, My, stiffness, n_active, Fz_bridge, w_contact, iters,
         )
-        spring_forces[i] = forces.f
+        spring_forces[i] = f
 
-    record(0, 0.0, x_start, forces, 0)
+    record(0, 0.0, x_start, _contact_row(forces, footprint.on_bridge(x_start), contact), 0)
     total_iters = 0
     max_iters = 0
+    fallback_steps = 0
+    block = _BlockStep(vehicle, system, A, dt) if sim.patch == "linear" else None
     for i in range(1, n_steps + 1):
         t = i * dt
         x_c = x_start + speed * t
@@ -155,6 +264,8 @@ def solve_monolithic(
         hv, ha = nm.history(U, V, Acc)
         b = Fg - M @ ha - C @ hv
         u = U.copy()
+        du = du_prev = None
+        tangent = 0.0
         for it in range(1, NEWTON_MAX_ITER + 1):  # noqa: B007 (read after the loop)
             q = u[2:]
             v_all = c0 * u + hv
@@ -170,6 +281,7 @@ def solve_monolithic(
             J[1, 2:] -= g @ P + forces.cz @ Pd
             J[2:, 1] -= PT @ g
             J[2:, 2:] += PT @ (g[:, None] * P + forces.cz[:, None] * Pd)
+            du_prev = du
             # LAPACK directly: at 7x7 the wrapper of np.linalg.solve costs more than the solve.
             _, _, du, info = lapack.dgesv(J, -R, overwrite_a=1, overwrite_b=1)
             if info != 0:
@@ -179,20 +291,28 @@ def solve_monolithic(
             # Never the start value itself: a step whose whole increment is below the
             # tolerance would otherwise be dropped, freezing the state (small dt).
             if it > 1 and np.max(np.abs(du)) <= NEWTON_TOL:
+                row = _contact_row(forces, footprint.on_bridge(x_c), contact)
                 break
             u += du
+            if it > NEWTON_MAX_ITER - 2:  # the last two iterates: both sides of a cycle
+                tangent = max(tangent, forces.stiffness + c0 * forces.damping)
         else:
-            raise ConvergenceError(
-                f"monolithic Newton iteration did not converge at t = {t:.9g} s "
-                f"(last correction {np.max(np.abs(du)):.3g} m)", t
-            )
+            if block is None or not _newton_cycles(du, du_prev):
+                raise ConvergenceError(
+                    f"monolithic Newton iteration did not converge at t = {t:.9g} s "
+                    f"(last correction {np.max(np.abs(du)):.3g} m)", t
+                )
+            u, out, block_iters = block.solve(i, x_c, U, V, Acc, hv, b, u[2:], P, tangent)
+            row = _outputs_row(out)
+            it += block_iters
+            fallback_steps += 1
         V, Acc = nm.rates(u, U, V, Acc)
         U = u
         total_iters += it
         max_iters = max(max_iters, it)
         if not np.all(np.isfinite(U)):
             raise ConvergenceError(f"non-finite state at t = {t:.9g} s", t)
-        record(i, t, x_c, forces, it)
+        record(i, t, x_c, row, it)
         if progress is not None and i % PROGRESS_EVERY == 0:
             progress(PROGRESS_EVERY, {"newton": it})
     if progress is not None and n_steps % PROGRESS_EVERY:
@@ -210,6 +330,7 @@ def solve_monolithic(
             "patch": sim.patch,
             "iterations_mean": total_iters / max(n_steps, 1),
             "iterations_max": max_iters,
+            "fallback_steps": fallback_steps,
         },
         wall_time_s=time.perf_counter() - wall0,
     )

@@ -222,6 +222,65 @@ class ContactModel:
             damping=self.cn * n,
         )
 
+    # -- touchdown: the closed graph of the spring law where it jumps -------------
+    def touch_heights(self, road: RoadUnderSprings) -> np.ndarray:
+        """Wheel heights ``u_t`` at which each spring just touches (``delta_i = 0``)."""
+        if road.touch is not None:
+            return road.touch
+        return road.h - self._gap if self._radial else road.h
+
+    def touchdown_jumps(self, road: RoadUnderSprings, v_t: float, springs: np.ndarray):
+        """Vertical forces ``(c_t/n) delta_i' cos(theta_i)`` that the springs ``springs``
+        (indices) would carry just after touching at wheel velocity ``v_t``.
+
+        At ``delta_i = 0`` the law of MODEL.md section 4 jumps from 0 to this value when
+        ``delta_i' > 0`` (the cosines cancel: ``delta_i' cos = h_i' - v_t``); a
+        non-positive value is no jump (the damper would pull, the spring stays at 0).
+        """
+        return self.cn * (road.h_rate[springs] - v_t)
+
+    def touching(self, forces: ContactForces, road: RoadUnderSprings, v_t: float,
+                 springs: np.ndarray, theta: float) -> ContactForces:
+        """``forces`` with the springs ``springs`` (indices) at ``delta = 0`` carrying
+        ``theta`` (in [0, 1]) of their touchdown jump each.
+
+        The closed graph of the spring law: a spring exactly at ``delta = 0`` with
+        ``delta' > 0`` may carry any force in ``[0, (c_t/n) delta']``. All springs
+        that touch at the same wheel height take the same fraction, so the choice is
+        symmetric and determined by the balance alone. Carrying load, they count as in
+        contact, with the one-sided sensitivities of the compressed side (``kn`` for
+        ``p = 1``, 0 for ``p = 3/2`` at ``delta = 0``; ``cn``).
+        """
+        theta = min(max(float(theta), 0.0), 1.0)
+        jump = np.maximum(self.touchdown_jumps(road, v_t, springs), 0.0)
+        f = forces.f.copy()
+        delta = forces.delta.copy()
+        kz = forces.kz.copy()
+        cz = forces.cz.copy()
+        Fz_touch = theta * jump
+        delta[springs] = 0.0
+        if self._radial:
+            f[springs] = Fz_touch * self.inv_cos[springs]
+            Fz_i = forces.Fz_i.copy()
+            Fz_i[springs] = Fz_touch
+        else:
+            f[springs] = Fz_touch
+            Fz_i = f
+        carrying = Fz_touch > 0.0
+        kz[springs] = (self.kn if self.exponent == 1.0 else 0.0) * carrying
+        cz[springs] = self.cn * carrying
+        n_pushing = int(np.count_nonzero(f > 0.0))
+        return ContactForces(
+            delta=delta,
+            f=f,
+            Fz_i=Fz_i,
+            kz=kz,
+            cz=cz,
+            Fz=float(Fz_i.sum()),
+            stiffness=float(kz.sum()),
+            damping=self.cn * n_pushing,
+        )
+
     def horizontal_force(self, forces: ContactForces) -> float:
         """``Fx = -sum f_i sin(theta_i)``: a spring ahead of the centre pushes the wheel back."""
         if not self._radial:

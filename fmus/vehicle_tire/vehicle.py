@@ -8,17 +8,19 @@ same quarter car and contact models but couples them to the beam in one system.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..common.errors import ConvergenceError, ModelError
 from ..common.newmark import Newmark
-from .contact import ContactForces, ContactModel
+from .contact import ContactForces, ContactModel, RoadUnderSprings
 from .quarter_car import QuarterCar
 from .road import RoadProfile
 
 NEWTON_TOL = 1e-13  # metres on the wheel displacement: far below any physical scale
-NEWTON_MAX_ITER = 60
+# Newton plus, at a touchdown, the bisection of its bracket (33 halvings from 1 mm).
+NEWTON_MAX_ITER = 100
 
 
 @dataclass(slots=True)
@@ -89,9 +91,14 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@dataclass(slots=True)
-class VehicleOutputs:
-    """What one evaluation at the current state hands to the bridge and the user."""
+class VehicleOutputs(NamedTuple):
+    """What one evaluation at the current state hands to the bridge and the user.
+
+    A tuple, so that a serialized FMU state carries it (fmi_slave.encode_state): at a
+    touchdown the forces are not a function of the state alone (the touching springs'
+    share of their jump is the balance of the step), so they are restored, not
+    re-evaluated.
+    """
 
     Fz: float  # total vertical force on the wheel
     Fz_bridge: float  # vertical load on the bridge (springs on the bridge)
@@ -164,7 +171,15 @@ class VehicleTire:
         self.a = np.array(state["a"], dtype=float)
         self.bridge = BridgeKinematics(*state["bridge"])
         outputs = state.get("outputs")
-        self.outputs = self._evaluate() if outputs is None else outputs
+        if outputs is None:
+            self.outputs = self._evaluate()
+        elif isinstance(outputs, VehicleOutputs):
+            self.outputs = outputs
+        else:  # deserialized: a list of the fields
+            Fz, Fz_bridge, My, Fx, stiffness, n_active, spring_forces = outputs
+            self.outputs = VehicleOutputs(float(Fz), float(Fz_bridge), float(My), float(Fx),
+                                          float(stiffness), int(n_active),
+                                          np.asarray(spring_forces, dtype=float))
 
     # -- physics ---------------------------------------------------------------
     def _forces(self, u_t: float, v_t: float, h, h_rate) -> ContactForces:
@@ -244,22 +259,46 @@ class VehicleTire:
         """Newmark coefficients and the matrix ``A = a0 M + c0 C + K`` as scalars.
 
         Two DOF: plain floats beat 2x2 numpy arrays several times over, and the
-        coefficients are kept while the step size stays the same.
+        coefficients are kept while the step size stays the same. Also the
+        condensation of the body row (:meth:`step`): ``A01/A00`` and the wheel's
+        dynamic stiffness ``S = A11 - A01^2/A00``, written as a sum of positive terms.
         """
         if dt != self._dt:
             nm = Newmark(dt)
             car = self.car
             coupling = nm.c0 * car.c_s + car.k_s
+            A00 = nm.a0 * car.m_v + coupling
+            S = nm.a0 * car.m_t + coupling * (nm.a0 * car.m_v) / A00
             self._coefficients = (
                 nm.a0, nm.a1, nm.a2, nm.c0, nm.c1, nm.c2,
-                nm.a0 * car.m_v + coupling, -coupling, nm.a0 * car.m_t + coupling,
+                A00, -coupling, -coupling / A00, S,
             )
             self._dt = dt
         return self._coefficients
 
+    def wheel_stiffness(self, dt: float) -> float:
+        """``S = A11 - A01^2/A00``: the force per metre of wheel displacement that one
+        Newmark step of ``dt`` takes from the road with the body row condensed."""
+        return self._newmark(dt)[-1]
+
     def step(self, dt: float, bridge: BridgeKinematics) -> VehicleOutputs:
-        """Advance by ``dt`` with the bridge kinematics held as step-end values."""
-        a0, a1, a2, c0, c1, c2, A00, A01, A11 = self._newmark(dt)
+        """Advance by ``dt`` with the bridge kinematics held as step-end values.
+
+        The body row of the Newmark equations is linear, ``A00 u_v + A01 u_t = b0``,
+        so the step condenses to one equation in the wheel displacement,
+        ``R(u_t) = S u_t - bb - Fz(u_t) = 0`` with ``S = A11 - A01^2/A00 > 0``. The
+        tire force never grows when the wheel rises (compressions and their rates
+        fall with ``u_t``), so ``R`` is strictly increasing: the root is unique.
+        Without touchdown jumps ``R`` is also concave (each spring force is a convex
+        function of ``u_t``), and Newton converges from the left in a few steps.
+
+        ``R`` is discontinuous where a spring touches with ``delta' > 0``: its force
+        jumps from 0 to ``(c_t/n) delta'``. If the root falls into such a jump,
+        Newton cycles between the two sides; there the closed graph of the law (a
+        spring exactly at ``delta = 0`` carries any force in ``[0, (c_t/n) delta']``)
+        still has exactly one solution, which :meth:`_solve_wheel` finds.
+        """
+        a0, a1, a2, c0, c1, c2, A00, A01, ratio, S = self._newmark(dt)
         t0, clock_dt, k = self._clock
         if dt != clock_dt:
             t0, clock_dt, k = self.t, dt, 0
@@ -273,44 +312,15 @@ class VehicleTire:
         hv1 = -c0 * un1 + c1 * vn1 + c2 * an1
         ha0 = -a0 * un0 - a1 * vn0 - a2 * an0
         ha1 = -a0 * un1 - a1 * vn1 - a2 * an1
-        # Residual R(u) = A u - b - [0, Fz(u)], b = Fg - M ha - C hv (MODEL.md section 3).
+        # Residual A u - b - [0, Fz(u)], b = Fg - M ha - C hv (MODEL.md section 3),
+        # condensed on the wheel: bb = b1 - (A01/A00) b0.
         car = self.car
         damper = car.c_s * (hv0 - hv1)
         b0 = -car.m_v * car.g - car.m_v * ha0 - damper
         b1 = -car.m_t * car.g - car.m_t * ha1 + damper
-        u0, u1 = un0, un1
-        # The first Newton step follows the springs in contact at the constant-
-        # acceleration prediction of the wheel: usually the converged patch, so
-        # the second iterate is accepted.
-        u_pred = un1 + dt * vn1 + 0.5 * dt * dt * an1
-        patch = (u_pred, c0 * u_pred + hv1)
-        for it in range(NEWTON_MAX_ITER):
-            v_t = c0 * u1 + hv1
-            if it == 0:
-                Fz, kz, cz = self.contact.vertical_force(road, u1, v_t, patch)
-            else:
-                # From the second iterate on the step has usually converged (the law
-                # is piecewise linear): evaluate in full, ready to be accepted.
-                forces = self.contact.forces(road, u1, v_t)
-                Fz, kz, cz = forces.Fz, forces.stiffness, forces.damping
-            r0 = A00 * u0 + A01 * u1 - b0
-            r1 = A01 * u0 + A11 * u1 - b1 - Fz
-            j11 = A11 + kz + c0 * cz
-            det = A00 * j11 - A01 * A01
-            du1 = -(A00 * r1 - A01 * r0) / det
-            du0 = -(r0 + A01 * du1) / A00
-            # Accept the iterate whose forces were just evaluated once the next
-            # correction is negligible: state and forces stay exactly consistent.
-            # Never the start value itself: a step whose whole increment is below the
-            # tolerance would otherwise be dropped, freezing the state (small dt).
-            if it and abs(du1) <= NEWTON_TOL and abs(du0) <= NEWTON_TOL:
-                break
-            u0 += du0
-            u1 += du1
-        else:
-            raise ConvergenceError(
-                f"tire contact Newton iteration did not converge at t = {t_new:.9g} s", t_new
-            )
+        u1, forces = self._solve_wheel(road, S, b1 - ratio * b0, c0, hv1,
+                                       un1, un1 + dt * vn1 + 0.5 * dt * dt * an1, t_new)
+        u0 = (b0 - A01 * u1) / A00
         self.t = t_new
         self._clock = (t0, clock_dt, k + 1)
         self.u = np.array((u0, u1))
@@ -321,3 +331,132 @@ class VehicleTire:
         self.bridge = bridge
         self.outputs = self._outputs(forces, on)
         return self.outputs
+
+    def _solve_wheel(self, road: RoadUnderSprings, S: float, bb: float, c0: float, hv: float,
+                     u_start: float, u_pred: float, t_new: float) -> tuple[float, ContactForces]:
+        """The root of ``R(u) = S u - bb - Fz(u, c0 u + hv)``: the wheel displacement at the
+        step end and the contact forces there, consistent with each other.
+
+        Newton, safeguarded by a bracket ``lo < root < hi`` (``R(lo) < 0 < R(hi)``, kept
+        from the evaluated iterates): a Newton step that leaves the bracket, or that
+        crosses the root without at least halving the step before it (the two-cycle of
+        Newton across a jump), is replaced by a bisection, or first by a test of the
+        touchdown between the ends (:meth:`_touchdown`). Far from a jump this is plain
+        Newton: the iterates approach the root from one side (``R`` concave), each
+        correction much smaller than the last, and the safeguards do not act.
+        """
+        contact = self.contact
+        # The first Newton step follows the springs in contact at the constant-
+        # acceleration prediction of the wheel: usually the converged patch, so
+        # the second iterate is accepted.
+        Fz, kz, cz = contact.vertical_force(road, u_start, c0 * u_start + hv,
+                                            (u_pred, c0 * u_pred + hv))
+        u = u_start - (S * u_start - bb - Fz) / (S + kz + c0 * cz)
+        lo, hi = -np.inf, np.inf
+        f_lo = f_hi = None
+        last_R = 0.0
+        last_step = np.inf
+        tested = np.nan  # touch height already tested (not tested twice)
+        for _ in range(1, NEWTON_MAX_ITER):
+            # From the second iterate on the step has usually converged (the law is
+            # piecewise linear): evaluate in full, ready to be accepted.
+            forces = contact.forces(road, u, c0 * u + hv)
+            R = S * u - bb - forces.Fz
+            du = -R / (S + forces.stiffness + c0 * forces.damping)
+            # Accept the iterate whose forces were just evaluated once the next
+            # correction is negligible: state and forces stay exactly consistent.
+            # Never the start value itself: a step whose whole increment is below the
+            # tolerance would otherwise be dropped, freezing the state (small dt).
+            if abs(du) <= NEWTON_TOL:
+                return u, forces
+            if R < 0.0:
+                lo, f_lo = u, forces
+            else:
+                hi, f_hi = u, forces
+            u_next = u + du
+            crossed = R * last_R < 0.0 and abs(du) > 0.5 * abs(last_step)
+            if f_lo is not None and f_hi is not None and (crossed or not lo < u_next < hi):
+                found = self._touchdown(road, S, bb, c0, hv, lo, hi, f_lo, f_hi, tested)
+                if found is not None:
+                    tested, R_touch, forces_touch, is_root = found
+                    if is_root:
+                        return tested, forces_touch
+                    # Not the root, but a valid new bracket end at the touch height.
+                    if R_touch < 0.0:
+                        lo, f_lo = tested, forces_touch
+                    else:
+                        hi, f_hi = tested, forces_touch
+                if hi - lo <= NEWTON_TOL:
+                    # Narrower than the tolerance without |R| small: the root is on a
+                    # jump that the test above could not single out (several touch
+                    # heights within the tolerance, which needs a spring pitch below
+                    # 1e-13 m of road): the bracket end, its touching springs
+                    # sharing the balance as far as their jumps allow.
+                    return self._at_bracket_end(road, S, bb, c0, hv, lo, hi, f_lo, f_hi)
+                u_next = 0.5 * (lo + hi)
+            last_R, last_step = R, u_next - u
+            u = u_next
+        raise ConvergenceError(
+            f"tire contact Newton iteration did not converge at t = {t_new:.9g} s", t_new
+        )
+
+    def _switching(self, road, lo, hi, f_lo, f_hi) -> tuple[np.ndarray, np.ndarray]:
+        """Springs that push at ``lo`` but not at ``hi`` because they lose contact in
+        ``(lo, hi]`` (indices), and all touch heights."""
+        touch = self.contact.touch_heights(road)
+        springs = np.flatnonzero((f_lo.f > 0.0) & ~(f_hi.f > 0.0) & (touch > lo) & (touch <= hi))
+        return springs, touch
+
+    def _touchdown(self, road, S, bb, c0, hv, lo, hi, f_lo, f_hi, tested):
+        """Test whether the root sits on the touchdown jump inside ``(lo, hi]``.
+
+        Contact only ends as the wheel rises (compressions and rates fall with
+        ``u_t``), so the springs that push at ``lo`` but not at ``hi`` are the
+        candidates; those whose compression reaches 0 in ``(lo, hi]`` with a positive
+        rate jump there. When they all touch at one height ``t`` (one spring, or
+        springs at the same road height), ``R`` on either side of ``t`` is known:
+        ``R(t+) = R_open(t)`` (they carry nothing at ``delta = 0``) and
+        ``R(t-) = R_open(t) - J``, ``J`` their summed jumps. If ``R(t-) <= 0 <= R(t+)``,
+        the closed graph puts the root exactly at ``u_t = t`` with the springs carrying
+        ``theta = R_open(t)/J`` of their jumps each, so that ``R = 0``: the wheel sits
+        at the height where they touch, independent of how the iteration got there
+        (the co-simulation and the monolithic fallback land on the same state).
+
+        Returns ``None`` (nothing to test: bisect) or ``(t, R(t+), forces, is_root)``:
+        the root with its forces, or else the touch height as a new bracket end with
+        the forces of the open law there.
+        """
+        springs, touch = self._switching(road, lo, hi, f_lo, f_hi)
+        if springs.size == 0:
+            return None
+        heights = touch[springs]
+        t = float(heights.max())
+        if t == tested or float(heights.min()) != t:
+            return None
+        R_open, J, theta, forces = self._touching_balance(road, S, bb, c0, hv, t, springs)
+        if 0.0 <= R_open <= max(J, 0.0):
+            return t, 0.0, self.contact.touching(forces, road, c0 * t + hv, springs, theta), True
+        return t, R_open, forces, False
+
+    def _touching_balance(self, road, S, bb, c0, hv, t, springs):
+        """At the wheel height ``t`` where ``springs`` touch: ``R(t+)`` (they carry
+        nothing), their summed jump ``J``, the fraction ``theta = R(t+)/J`` of it that
+        balances the step, and the forces of the open law with ``springs`` at 0."""
+        contact = self.contact
+        v_t = c0 * t + hv
+        # Under the open law a spring at delta = 0 carries nothing: set the touching
+        # ones to 0 exactly (the general evaluation may see delta = +-1 ulp there).
+        forces = contact.touching(contact.forces(road, t, v_t), road, v_t, springs, 0.0)
+        R_open = S * t - bb - forces.Fz
+        J = float(np.maximum(contact.touchdown_jumps(road, v_t, springs), 0.0).sum())
+        theta = R_open / J if J > 0.0 else 0.0
+        return R_open, J, theta, forces
+
+    def _at_bracket_end(self, road, S, bb, c0, hv, lo, hi, f_lo, f_hi):
+        """Last resort of :meth:`_solve_wheel` on a bracket narrower than the tolerance."""
+        springs, touch = self._switching(road, lo, hi, f_lo, f_hi)
+        if springs.size == 0:
+            return hi, f_hi
+        t = float(touch[springs].max())
+        _, _, theta, forces = self._touching_balance(road, S, bb, c0, hv, t, springs)
+        return t, self.contact.touching(forces, road, c0 * t + hv, springs, theta)
