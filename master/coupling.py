@@ -9,6 +9,7 @@ the master's loop does not branch on which one it is.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dgels as _dgels
 
 
 class Acceleration:
@@ -63,13 +64,15 @@ class IQNILS(Acceleration):
 
     name = "iqn-ils"
 
-    def __init__(self, reuse: int = 8, initial_relaxation: float = 1.0, rcond: float = 1e-12):
+    def __init__(self, reuse: int = 8, initial_relaxation: float = 1.0, qr_filter: float = 1e-10):
         self.reuse = reuse
         self.initial_relaxation = initial_relaxation
-        self.rcond = rcond
-        self._old: list[list[tuple[np.ndarray, np.ndarray]]] = []  # accepted steps, newest first
+        self.qr_filter = qr_filter
+        self._old: list[tuple[np.ndarray, np.ndarray]] = []  # accepted steps' columns, newest first
+        self._old_steps: list[int] = []  # how many columns each kept step contributed
         self._new: list[tuple[np.ndarray, np.ndarray]] = []  # this step, newest first
         self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._rank = 1 << 30  # columns the last least-squares solve kept
 
     def start_step(self) -> None:
         self._new = []
@@ -81,19 +84,43 @@ class IQNILS(Acceleration):
             r_prev, xt_prev = self._last
             self._new.insert(0, (r - r_prev, x_tilde - xt_prev))
         self._last = (r, x_tilde)
-        columns = self._new + [c for step in self._old for c in step]
-        columns = columns[: x.size]
+        # The coupling data may have fewer independent directions than components (a
+        # contact's position and speed do not iterate): start from one column more
+        # than the last solve could use, the QR filter below trims the rest.
+        columns = (self._new + self._old)[: min(x.size, self._rank + 1)]
         if not columns:
             return x + self.initial_relaxation * r
         # Least squares in scaled units: the coupling data mix metres, radians and rates.
-        V = np.column_stack([c[0] for c in columns]) / scale[:, None]
-        W = np.column_stack([c[1] for c in columns])
-        alpha = np.linalg.lstsq(V, -r / scale, rcond=self.rcond)[0]
+        V = np.array([c[0] for c in columns]).T / scale[:, None]
+        W = np.array([c[1] for c in columns]).T
+        alpha = self._least_squares(V, -r / scale)
+        keep = alpha is not None
+        while not keep:
+            # QR filter: drop the oldest of the nearly dependent columns, as preCICE's
+            # QR1 filter does, rather than let round-off set the step.
+            V, W = V[:, :-1], W[:, :-1]
+            if V.shape[1] == 0:
+                return x + self.initial_relaxation * r
+            alpha = self._least_squares(V, -r / scale)
+            keep = alpha is not None
+        self._rank = V.shape[1]
         return x_tilde + W @ alpha
+
+    def _least_squares(self, V: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """``argmin |V alpha - b|`` by QR (LAPACK dgels: at this size the numpy
+        wrappers cost ten times the solve), or None if ``V`` is nearly rank-deficient."""
+        qr, solution, info = _dgels(V, b)
+        n = V.shape[1]
+        diag = np.abs(np.diagonal(qr)[:n])
+        if info != 0 or diag.min() <= self.qr_filter * diag.max():
+            return None
+        return solution[:n]
 
     def end_step(self) -> None:
         if self.reuse > 0 and self._new:
-            self._old = [self._new, *self._old][: self.reuse]
+            self._old_steps.insert(0, len(self._new))
+            del self._old_steps[self.reuse:]
+            self._old = (self._new + self._old)[: sum(self._old_steps)]
         self._new = []
 
 

@@ -7,6 +7,7 @@ messages. It knows nothing of what the variables mean.
 
 from __future__ import annotations
 
+from ctypes import byref
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2FMUstate,
     fmi2Integer,
     fmi2Real,
     fmi2ValueReference,
@@ -65,10 +67,17 @@ class FmuRunner:
         self._callbacks = self._make_callbacks()
         self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
         self.component = self.fmu.component
-        self._set_real = self.fmu.fmi2SetReal
-        self._get_real = self.fmu.fmi2GetReal
-        self._get_integer = self.fmu.fmi2GetInteger
-        self._do_step = self.fmu.fmi2DoStep
+        # The calls made every iteration go to the C functions directly: fmpy's
+        # checking wrapper costs as much as a bridge step's arithmetic. Statuses
+        # are checked here instead (_check).
+        raw = self.fmu._functions
+        self._set_real = raw["fmi2SetReal"]
+        self._get_real = raw["fmi2GetReal"]
+        self._get_integer = raw["fmi2GetInteger"]
+        self._do_step = raw["fmi2DoStep"]
+        self._get_state = raw["fmi2GetFMUstate"]
+        self._set_state = raw["fmi2SetFMUstate"]
+        self._free_state = raw["fmi2FreeFMUstate"]
         self.time = 0.0
 
     # -- logging -----------------------------------------------------------------
@@ -134,16 +143,26 @@ class FmuRunner:
         except FMICallException as exc:
             raise self.error(exc, 0.0) from None
 
+    def _check(self, function: str, status: int, time: float | None = None) -> None:
+        if status > 1:  # above fmi2Warning
+            raise self.error(FMICallException(function, status), time)
+
     def write(self, signals: _Signals, values) -> None:
         signals.view[:] = values
-        self._set_real(self.component, signals.vr, signals.n, signals.buffer)
+        status = self._set_real(self.component, signals.vr, signals.n, signals.buffer)
+        if status > 1:
+            self._check("fmi2SetReal", status)
 
     def read(self, signals: _Signals) -> np.ndarray:
-        self._get_real(self.component, signals.vr, signals.n, signals.buffer)
+        status = self._get_real(self.component, signals.vr, signals.n, signals.buffer)
+        if status > 1:
+            self._check("fmi2GetReal", status)
         return signals.view.copy()
 
     def read_integers(self, signals: _Signals) -> np.ndarray:
-        self._get_integer(self.component, signals.vr, signals.n, signals.buffer)
+        status = self._get_integer(self.component, signals.vr, signals.n, signals.buffer)
+        if status > 1:
+            self._check("fmi2GetInteger", status)
         return signals.view.copy()
 
     # -- life cycle ----------------------------------------------------------------
@@ -167,25 +186,22 @@ class FmuRunner:
             raise self.error(exc, self.time) from None
 
     def do_step(self, t: float, dt: float) -> None:
-        try:
-            self._do_step(self.component, t, dt, 1)
-        except FMICallException as exc:
-            raise self.error(exc, t + dt) from None
+        status = self._do_step(self.component, t, dt, 1)
+        if status > 1:
+            self._check("fmi2DoStep", status, t + dt)
 
     def get_state(self):
-        try:
-            return self.fmu.getFMUstate()
-        except FMICallException as exc:
-            raise self.error(exc) from None
+        state = fmi2FMUstate()
+        self._check("fmi2GetFMUstate", self._get_state(self.component, byref(state)))
+        return state
 
     def set_state(self, state) -> None:
-        try:
-            self.fmu.setFMUstate(state)
-        except FMICallException as exc:
-            raise self.error(exc) from None
+        status = self._set_state(self.component, state)
+        if status > 1:
+            self._check("fmi2SetFMUstate", status)
 
     def free_state(self, state) -> None:
-        self.fmu.freeFMUstate(state)
+        self._check("fmi2FreeFMUstate", self._free_state(self.component, byref(state)))
 
     def close(self) -> None:
         """Terminate and free the instance; never raises (used on error paths)."""

@@ -217,7 +217,12 @@ def _rel_error(a, b, name):
 def test_paper_pt2_nmst_cosimulation_equals_monolithic(fmu_dir, order):
     # Vehicle first, the VehicleTire FMU used to fail at t = 1.021 s: an iterate of
     # the bridge kinematics put that step's root into a touchdown jump.
-    s = pt2("NMST", 0, 1e-3, order=order)
+    # Vehicle first iterates on the bridge kinematics, and the stiff tire turns their
+    # error into a force error k_t |w| / Fz ~ 100 times larger (relative): the 1e-8
+    # bound on Fz needs the interface converged to 1e-11 in that order. Bridge first
+    # iterates on the load itself and keeps the default 1e-10.
+    tolerance = 1e-11 if order == "vehicle-first" else 1e-10
+    s = pt2("NMST", 0, 1e-3, order=order, tolerance=tolerance)
     road = road_for_scenario(s)
     mono = solve_monolithic(s, road)
     cosim = solve_cosim(s, road, fmu_dir=fmu_dir)

@@ -48,6 +48,7 @@ class Footprint:
         self._zero = _frozen(np.zeros(n))
         self._all_on = _frozen(np.ones(n, dtype=bool))
         self._all_off = _frozen(np.zeros(n, dtype=bool))
+        self._sampled: tuple[tuple[float, float], tuple[np.ndarray, np.ndarray]] | None = None
 
     def on_bridge(self, x_c: float) -> np.ndarray:
         xs = x_c + self.contact.xi
@@ -57,8 +58,14 @@ class Footprint:
         """Road height under each spring and its rate ``v r'`` (springs' undeformed tips)."""
         if self.road is None:
             return self._zero, self._zero
+        # An implicit master repeats each step at the same position: sample once.
+        key = (x_c, speed)
+        if self._sampled is not None and self._sampled[0] == key:
+            return self._sampled[1]
         r, slope = self.road.sample(x_c + self.contact.xi)
-        return r, speed * slope
+        value = (_frozen(r), _frozen(speed * slope))
+        self._sampled = (key, value)
+        return value
 
     def heights(self, x_c: float, speed: float, bridge: BridgeKinematics):
         """``h_i = r_i + w + slope xi_i`` (on the bridge only) and its total rate."""
