@@ -85,7 +85,7 @@ def build(out_dir: Path) -> None:
     written = dict(build_fmus(out_dir) or {})
     # The system files embed the FMUs just built: write them after every build.
     written.update(write_system_files(out_dir))
-    for name, path in (written or {}).items():
+    for name, path in written.items():
         click.echo(f"{name}: {path}")
 
 

@@ -155,7 +155,7 @@ class Jacobi(Scheme):
         return np.concatenate([y, z])
 
 
-def make_scheme(scheme: str, order: str = "vehicle-first") -> Scheme:
+def make_scheme(scheme: str, order: str) -> Scheme:
     if scheme == "jacobi":
         return Jacobi()
     return VehicleFirst() if order == "vehicle-first" else BridgeFirst()

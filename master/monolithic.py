@@ -172,11 +172,11 @@ class _BlockStep:
         )
 
 
-def _contact_row(forces, on: np.ndarray, contact) -> tuple:
+def _contact_row(forces, on: np.ndarray, footprint: Footprint) -> tuple:
     """``Fz, Fx, My, stiffness, n_active, Fz_bridge`` and the spring forces of a step."""
-    on_load = forces.Fz_i * on
-    return (forces.Fz, contact.horizontal_force(forces), on_load @ contact.xi,
-            forces.stiffness, forces.n_active, on_load.sum(), forces.f)
+    Fz_bridge, My = footprint.bridge_load(forces.Fz_i, on)
+    return (forces.Fz, footprint.contact.horizontal_force(forces), My,
+            forces.stiffness, forces.n_active, Fz_bridge, forces.f)
 
 
 def _outputs_row(out: VehicleOutputs) -> tuple:
@@ -237,9 +237,9 @@ def solve_monolithic(
     spring_forces = np.zeros((n_steps + 1, contact.n))
     # Sensor and contact-centre readings in one product per step.
     probe = np.zeros((2 + m, 2))
+    probe[2:, 0] = sensor_phi
 
     def record(i: int, t: float, x_c: float, row: tuple, iters: int) -> None:
-        probe[2:, 0] = sensor_phi
         probe[2:, 1] = beam.shapes(x_c)[0]
         w_mid, w_contact = U @ probe
         Fz, Fx, My, stiffness, n_active, Fz_bridge, f = row
@@ -250,7 +250,7 @@ def solve_monolithic(
         )
         spring_forces[i] = f
 
-    record(0, 0.0, x_start, _contact_row(forces, footprint.on_bridge(x_start), contact), 0)
+    record(0, 0.0, x_start, _contact_row(forces, footprint.on_bridge(x_start), footprint), 0)
     total_iters = 0
     max_iters = 0
     fallback_steps = 0
@@ -291,7 +291,7 @@ def solve_monolithic(
             # Never the start value itself: a step whose whole increment is below the
             # tolerance would otherwise be dropped, freezing the state (small dt).
             if it > 1 and np.max(np.abs(du)) <= NEWTON_TOL:
-                row = _contact_row(forces, footprint.on_bridge(x_c), contact)
+                row = _contact_row(forces, footprint.on_bridge(x_c), footprint)
                 break
             u += du
             if it > NEWTON_MAX_ITER - 2:  # the last two iterates: both sides of a cycle

@@ -416,16 +416,19 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
     return out
 
 
-def _read_toml(path: Path) -> dict:
+def _read_toml(path: Path, what: str = "scenario",
+               error: type[ScenarioError] = ScenarioError) -> dict:
+    """The tables of a TOML file; a missing, unreadable or malformed file is one ``error``
+    naming the ``what`` file (a scenario file here, a sweep file for ``cbv sweep``)."""
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
-        raise ScenarioError(f"scenario file {str(path)!r} not found") from None
+        raise error(f"{what} file {str(path)!r} not found") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+        raise error(f"{path}: not valid TOML: {exc}") from None
     except OSError as exc:
-        raise ScenarioError(f"scenario file {str(path)!r}: {exc.strerror or exc}") from None
+        raise error(f"{what} file {str(path)!r}: {exc.strerror or exc}") from None
 
 
 def _resolve_road_file(data: dict, base: Path) -> None:

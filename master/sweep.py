@@ -32,7 +32,6 @@ import socket
 import sys
 import tempfile
 import time
-import tomllib
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -48,6 +47,7 @@ from .scenario import (
     SCHEMA,
     ScenarioError,
     _fmt,
+    _read_toml,
     apply_overrides,
     load_scenario,
     scenario_from_dict,
@@ -114,18 +114,6 @@ class Task:
     scenario: dict[str, dict[str, Any]]
     labels: dict[str, Any]  # axis key -> value as run
     seed: int
-
-
-def _read_sweep_toml(path: Path) -> dict[str, Any]:
-    try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise SweepError(f"sweep file {str(path)!r} not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepError(f"{path}: not valid TOML: {exc}") from None
-    except OSError as exc:
-        raise SweepError(f"sweep file {str(path)!r}: {exc.strerror or exc}") from None
 
 
 def _check_top_level(data: Mapping[str, Any], path: Path) -> None:
@@ -217,7 +205,7 @@ def _resolve_path(value: Any, folder: Path) -> Any:
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file (its keys; the tasks are checked by :func:`plan_tasks`)."""
     path = Path(path)
-    data = _read_sweep_toml(path)
+    data = _read_toml(path, "sweep", SweepError)
     _check_top_level(data, path)
     folder = path.parent
 

@@ -111,6 +111,12 @@ def test_point_kinematics_total_rate_along_a_moving_point():
     q, q_rate = state(t0)
     phi = beam.shapes(x0 + v * t0)[0]
     assert abs(phi @ q_rate - fd_w) > 1e-3 * abs(fd_w)
+    # What the Bridge FMU hands back (BridgeModes.kinematics, cached shapes) is the same.
+    modes = BridgeModes(beam)
+    modes.q, modes.q_rate = q, q_rate
+    fmu = modes.kinematics(x0 + v * t0, v)
+    for name in ("w", "slope", "w_rate", "slope_rate"):
+        assert getattr(fmu, name) == pytest.approx(getattr(k, name), rel=1e-12), name
 
 
 def test_generalized_force_of_split_load_vs_patch():

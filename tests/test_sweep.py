@@ -77,6 +77,9 @@ def assert_one_line_error(err: str, *fragments: str) -> None:
 def scheduler():
     """The address of a two-worker cluster of processes, as `dask scheduler` would give."""
     with sweep.dask_client(workers=2) as client:
+        # Both workers up before any test counts them: on a loaded machine the
+        # second process can join a few seconds after the first.
+        client.wait_for_workers(2, timeout=120)
         yield client.scheduler.address
 
 

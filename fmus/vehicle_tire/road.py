@@ -58,7 +58,9 @@ class RoadProfile:
 
     def _segment(self, xs: np.ndarray) -> np.ndarray:
         if self._uniform:
-            j = ((xs - self._x0) * self._inv_dx).astype(np.intp)
+            # A point on a grid node takes the segment ahead (docs/MODEL.md): the
+            # nudge of 1e-9 cells keeps a node rounded just below from falling behind.
+            j = ((xs - self._x0) * self._inv_dx + 1e-9).astype(np.intp)
         else:
             j = np.searchsorted(self.x, xs, side="right") - 1
         # In place: np.clip's Python-level wrapper costs more than the sampling itself.
