@@ -201,7 +201,14 @@ def solve_cosim(
     fmu_dir: str | Path | None = None,
 ) -> Results:
     """Run a scenario through the FMU pair with the scenario's coupling settings."""
-    fmu_dir = ensure_fmus(None if fmu_dir is None else Path(fmu_dir))
+    if fmu_dir is None:
+        fmu_dir = ensure_fmus(None)
+    else:
+        # FMUs the caller chose are used as they are, never rebuilt over.
+        fmu_dir = Path(fmu_dir)
+        for name in ("VehicleTire.fmu", "Bridge.fmu"):
+            if not (fmu_dir / name).is_file():
+                raise FMUError(f"{fmu_dir / name} not found: build the FMUs first (cbv build)")
     with tempfile.TemporaryDirectory(prefix="cbv-run-") as work:
         road_file = ""
         if road is not None and scenario.road.type != "flat":
