@@ -431,10 +431,17 @@ def _read_toml(path: Path, what: str = "scenario",
         raise error(f"{what} file {str(path)!r}: {exc.strerror or exc}") from None
 
 
+def resolve_file(value: Any, base: Path) -> Any:
+    """A non-empty path string taken relative to ``base``; anything else unchanged."""
+    if isinstance(value, str) and value:
+        return str((base / Path(value).expanduser()).resolve())
+    return value
+
+
 def _resolve_road_file(data: dict, base: Path) -> None:
     road = data.get("road")
-    if isinstance(road, dict) and isinstance(road.get("file"), str) and road["file"]:
-        road["file"] = str((base / Path(road["file"]).expanduser()).resolve())
+    if isinstance(road, dict) and "file" in road:
+        road["file"] = resolve_file(road["file"], base)
 
 
 def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> Scenario:

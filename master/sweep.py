@@ -50,6 +50,7 @@ from .scenario import (
     _read_toml,
     apply_overrides,
     load_scenario,
+    resolve_file,
     scenario_from_dict,
     scenario_to_dict,
 )
@@ -195,13 +196,6 @@ def _check_seeds(value: Any, path: Path) -> int:
     return value
 
 
-def _resolve_path(value: Any, folder: Path) -> Any:
-    """A relative ``road.file`` is relative to the sweep file, as in a scenario file."""
-    if isinstance(value, str) and value:
-        return str((folder / Path(value).expanduser()).resolve())
-    return value
-
-
 def load_sweep(path: str | Path) -> Sweep:
     """Read and check a sweep file (its keys; the tasks are checked by :func:`plan_tasks`)."""
     path = Path(path)
@@ -232,9 +226,9 @@ def load_sweep(path: str | Path) -> Sweep:
             "seeds",
         )
     if "road.file" in axes:
-        axes["road.file"] = [_resolve_path(v, folder) for v in axes["road.file"]]
+        axes["road.file"] = [resolve_file(v, folder) for v in axes["road.file"]]
     if "road.file" in overrides:
-        overrides["road.file"] = _resolve_path(overrides["road.file"], folder)
+        overrides["road.file"] = resolve_file(overrides["road.file"], folder)
     return Sweep(path=path, base=base_path, seeds=seeds, axes=axes, overrides=overrides)
 
 

@@ -20,9 +20,10 @@ import pytest
 
 # The package's own imports stay one block however ruff classifies cbv_cosim.
 # isort: split
+from cli_helpers import assert_one_line_error, cbv
+
 import cbv_cosim
 from cbv_cosim import api, bench, output, plots
-from cbv_cosim.cli import main
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.progress import ProgressBar
 from cbv_cosim.results import TIMESERIES_COLUMNS, Results
@@ -86,22 +87,6 @@ def fake_solver(monkeypatch):
     monkeypatch.setattr(api, "solver_for", solver_for)
     monkeypatch.setattr(api, "build_road", fake_road)
     return calls
-
-
-def cbv(capsys, *args: str) -> tuple[int, str, str]:
-    """Run ``cbv ARGS`` in-process; returns (status, stdout, stderr)."""
-    status = main.main(list(args), standalone_mode=False)
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_one_line_error(err: str, *fragments: str) -> None:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("cbv: error: ")
-    assert "Traceback" not in err
-    for fragment in fragments:
-        assert fragment in lines[0]
 
 
 def scenario_file(tmp_path: Path, text: str = "", name: str = "case.toml") -> Path:

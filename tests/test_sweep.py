@@ -16,8 +16,9 @@ import pytest
 
 # The package's own imports stay one block however ruff classifies cbv_cosim.
 # isort: split
+from cli_helpers import assert_one_line_error, cbv
+
 from cbv_cosim import api, cosim, sweep
-from cbv_cosim.cli import main
 from cbv_cosim.results import TIMESERIES_COLUMNS
 
 pd = pytest.importorskip("pandas")
@@ -57,20 +58,6 @@ def write(folder: Path, text: str, name: str = "sweep.toml") -> Path:
 
 def write_short_road(folder: Path) -> None:
     (folder / "short_road.csv").write_text("x,z\n-1.0,0.0\n0.5,0.001\n1.5,0.0\n")
-
-
-def cbv(capsys, *args: str) -> tuple[int, str, str]:
-    """Run ``cbv ARGS`` in-process; returns (status, stdout, stderr)."""
-    status = main.main(list(args), standalone_mode=False)
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def assert_one_line_error(err: str, *fragments: str) -> None:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("cbv: error: "), err
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
 
 
 @pytest.fixture(scope="module")
