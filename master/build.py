@@ -31,6 +31,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from . import native
+
 HASH_FILE = "source.sha256"
 
 
@@ -115,6 +117,10 @@ def source_hash(spec: FmuSpec) -> str:
         h.update(hashlib.sha256(_readme(spec).read_bytes()).digest())
     h.update(Path(__file__).read_bytes())
     h.update(f"pythonfmu {pythonfmu.__version__}".encode())
+    # The native layer: its source, and the machine facts compiled into it.
+    h.update((package_dir("common") / native.SOURCE).read_bytes())
+    h.update(Path(native.__file__).read_bytes())
+    h.update(native.availability().fingerprint().encode())
     return h.hexdigest()
 
 
@@ -158,8 +164,13 @@ def _stage(spec: FmuSpec, root: Path) -> dict[str, str]:
 
 
 def build_fmus(out_dir: Path) -> dict[str, Path]:
-    """Build both FMUs into ``out_dir``; ``{model identifier: path}``."""
+    """Build both FMUs into ``out_dir``; ``{model identifier: path}``.
+
+    On Linux each FMU gets the native layer (:mod:`.native`) that lets hosts
+    without Python run it; where it cannot be built, :func:`native_limitation`
+    says why and the FMUs are pythonfmu's alone."""
     out_dir = Path(out_dir)
+    layer = native.availability()
     out_dir.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=".build-", dir=out_dir))
     try:
@@ -179,6 +190,12 @@ def build_fmus(out_dir: Path) -> dict[str, Path]:
             if process.returncode != 0 or not fmu.is_file():
                 tail = "\n".join(output.strip().splitlines()[-15:])
                 raise BuildError(f"building {spec.model_identifier}.fmu failed:\n{tail}")
+            if layer.ok and layer.runtime is not None:
+                try:
+                    native.install(fmu, spec.model_identifier, spec.entry_module,
+                                   package_dir("common") / native.SOURCE, layer)
+                except (OSError, RuntimeError) as exc:
+                    raise BuildError(f"{spec.model_identifier}.fmu: {exc}") from exc
             built[spec.model_identifier] = fmu
         written = {}
         for name, fmu in built.items():
@@ -188,6 +205,11 @@ def build_fmus(out_dir: Path) -> dict[str, Path]:
         return written
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+def native_limitation() -> str:
+    """Empty where the FMUs run in any host; else one line on what they will not do."""
+    return native.availability().reason
 
 
 def fmus_are_stale(out_dir: Path) -> bool:
@@ -204,4 +226,5 @@ def fmus_are_stale(out_dir: Path) -> bool:
     return False
 
 
-__all__ = ["BuildError", "FMUS", "build_fmus", "fmus_are_stale", "package_dir", "source_hash"]
+__all__ = ["BuildError", "FMUS", "build_fmus", "fmus_are_stale", "native_limitation",
+           "package_dir", "source_hash"]

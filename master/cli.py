@@ -79,10 +79,12 @@ def main() -> None:
               default=Path("build/fmus"), show_default=True, help="Folder for the FMUs.")
 def build(out_dir: Path) -> None:
     """Write VehicleTire.fmu and Bridge.fmu (and the system description files)."""
-    from .build import build_fmus
+    from .build import build_fmus, native_limitation
     from .system_files import write_system_files
 
     written = dict(build_fmus(out_dir) or {})
+    if native_limitation():
+        click.echo(f"cbv build: note: {native_limitation()}", err=True)
     # The system files embed the FMUs just built: write them after every build.
     written.update(write_system_files(out_dir))
     for name, path in written.items():
