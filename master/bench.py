@@ -103,6 +103,22 @@ def fmu_steps() -> Table:
     return Table(title, rows)
 
 
+def native_layer() -> Table:
+    """What the FMUs' native layer (for hosts without Python) costs a Python host."""
+    title = "Native layer in a Python host (with / without, same run)"
+    try:
+        from .bench_fmus import layer_overhead
+        from .build import native_limitation
+        from .cosim import ensure_fmus
+
+        if native_limitation():
+            return Table(title, [Row("native layer", None, note=native_limitation())])
+        ratios = layer_overhead(ensure_fmus(None))
+    except ImportError as exc:
+        return Table(title, [_unavailable("native layer", exc, None)])
+    return Table(title, [Row(name, value, 1.05, unit="x") for name, value in ratios.items()])
+
+
 COSIM_REPEATS = 3
 ACCELERATIONS = ("none", "aitken", "iqn-ils")
 
@@ -182,6 +198,7 @@ SECTIONS: list[Callable[[], Table]] = [
     road_generation,
     monolithic_pt1,
     fmu_steps,
+    native_layer,
     cosim_pt1,
     cosim_pt2,
 ]

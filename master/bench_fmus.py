@@ -146,4 +146,25 @@ def fmu_step_costs(fmu_dir: Path | None = None) -> dict[str, float]:
         shutil.rmtree(work, ignore_errors=True)
 
 
-__all__ = ["TARGETS_US", "fmu_step_costs"]
+def layer_overhead(fmu_dir: Path, repeats: int = 2) -> dict[str, float]:
+    """Cost with the native layer over cost with pythonfmu's own binary, per call
+    kind, in a Python host: both variants measured alternately in this run, the
+    ratio of their medians over ``repeats`` rounds."""
+    from .native import without_layer
+
+    work = Path(tempfile.mkdtemp(prefix="cbv-bench-plain-"))
+    try:
+        for name in ("VehicleTire.fmu", "Bridge.fmu"):
+            without_layer(Path(fmu_dir) / name, work / name)
+        runs: dict[str, list[dict[str, float]]] = {"layer": [], "plain": []}
+        for _ in range(repeats):
+            runs["layer"].append(fmu_step_costs(Path(fmu_dir)))
+            runs["plain"].append(fmu_step_costs(work))
+        return {name: statistics.median(r[name] for r in runs["layer"])
+                / statistics.median(r[name] for r in runs["plain"])
+                for name in runs["layer"][0]}
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+__all__ = ["TARGETS_US", "fmu_step_costs", "layer_overhead"]

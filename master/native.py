@@ -15,6 +15,7 @@ plain pythonfmu FMUs; :func:`availability` says why in one line.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import struct
@@ -86,10 +87,11 @@ def availability() -> Availability:
     if not sys.platform.startswith("linux"):
         return Availability(None, None, "" if sys.platform == "win32" else
                             f"no native layer for {sys.platform}: {limits}")
-    compiler = shutil.which(sysconfig.get_config_var("CC") or "cc") or shutil.which(
-        "cc") or shutil.which("gcc")
+    wanted = os.environ.get("CC", "").split()  # as every build tool: CC, else cc
+    compiler = shutil.which(wanted[0]) if wanted else shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
-        return Availability(None, None, f"no C compiler (cc): {limits} (docs/interop.md)")
+        name = wanted[0] if wanted else "cc"
+        return Availability(None, None, f"no C compiler ({name}): {limits} (docs/interop.md)")
     library = _libpython()
     include = sysconfig.get_paths()["include"]
     if library is None:
@@ -185,6 +187,22 @@ def install(fmu: Path, model: str, entry_module: str, source: Path,
         rewritten.replace(fmu)
 
 
+def without_layer(fmu: Path, target: Path) -> Path:
+    """A copy of ``fmu`` with pythonfmu's binary back in its place (for measuring
+    what the layer costs; also what a host gets where no layer could be built)."""
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as dst:
+        moved = [n for n in src.namelist() if n.endswith(".pythonfmu.so")]
+        for item in src.infolist():
+            if item.filename in moved:
+                continue
+            data = src.read(item.filename)
+            original = item.filename.replace(".so", ".pythonfmu.so")
+            if original in moved:
+                data = src.read(original)
+            dst.writestr(item, data)
+    return target
+
+
 def _with_requirement(xml: bytes, sentence: str) -> bytes:
     """The model description with ``sentence`` appended to the FMU's description
     (a textual edit: the rest of the file stays byte for byte)."""
@@ -198,4 +216,5 @@ def _with_requirement(xml: bytes, sentence: str) -> bytes:
     return (text[:match.start(1)] + joined + text[match.end(1):]).encode("utf-8")
 
 
-__all__ = ["Availability", "PythonRuntime", "SOURCE", "availability", "install", "symbol_offset"]
+__all__ = ["Availability", "PythonRuntime", "SOURCE", "availability", "install", "symbol_offset",
+           "without_layer"]

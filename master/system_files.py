@@ -21,13 +21,18 @@ tool unpacks the package; ``CBV.ssp`` also carries the same profile as
 
 from __future__ import annotations
 
+import hashlib
+import io
 import os
+import re
 import shutil
+import uuid
 import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from xml.etree import ElementTree as ET
+from xml.sax.saxutils import escape
 
 from fmpy import read_model_description
 
@@ -174,24 +179,72 @@ def _ssd(descriptions: dict, stop_time: float, dt: float) -> bytes:
     return _xml_bytes(root)
 
 
+def configured_fmu(fmu: Path, values: dict[str, object]) -> bytes:
+    """``fmu`` with ``values`` as its parameters' start values: the same FMU (binary,
+    code, variables) whose model description starts it as this system does.
+
+    SSP 1.0 binds a component's parameters with its ``ParameterBindings``, but a
+    tool may leave them unapplied (ecos applies only a parameter set named on its
+    command line, fmpy's ``simulate_ssp`` none at all). An FMU starts from the start
+    values of its own model description, which our FMUs read at instantiation, so
+    these copies run the system as described in any tool; the bindings say the
+    same again for the tools that apply them. The copy gets a GUID of its own, as a
+    different model description should, and holds its description once more as
+    ``resources/modelDescription.xml`` for hosts that unpack only the resources."""
+    with zipfile.ZipFile(fmu) as src:
+        text = src.read("modelDescription.xml").decode("utf-8")
+        for name, value in values.items():
+            text = _with_start(text, name, _text(value))
+        digest = hashlib.sha256(text.encode()).hexdigest()
+        text, n = re.subn(r'(<fmiModelDescription\b[^>]*?\sguid=")[^"]*(")',
+                          lambda m: m.group(1) + str(uuid.UUID(digest[:32])) + m.group(2),
+                          text, count=1)
+        if n != 1:
+            raise ValueError(f"{fmu.name}: its model description has no guid")
+        buffer = io.BytesIO()
+        with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as dst:
+            for item in src.infolist():
+                data = src.read(item.filename)
+                if item.filename == "modelDescription.xml":
+                    data = text.encode("utf-8")
+                dst.writestr(item, data)
+            # For hosts that unpack resources/ and binaries/ only (the slave's
+            # _use_described_starts reads either copy).
+            dst.writestr("resources/modelDescription.xml", text.encode("utf-8"))
+    return buffer.getvalue()
+
+
+def _with_start(text: str, name: str, value: str) -> str:
+    """The model description ``text`` with the start value of variable ``name`` set."""
+    pattern = re.compile(
+        r'(<ScalarVariable\s[^>]*?\bname="' + re.escape(escape(name, {'"': "&quot;"}))
+        + r'"[^>]*>\s*<(?:Real|Integer|Boolean|String)\b[^>]*?\bstart=")[^"]*(")')
+    text, n = pattern.subn(lambda m: m.group(1) + escape(value, {'"': "&quot;"}) + m.group(2),
+                           text, count=1)
+    if n != 1:
+        raise ValueError(f"no start value of {name} in the model description")
+    return text
+
+
 def write_ssp(path: Path, fmu_dir: Path, descriptions: dict, values: dict, road: Path | None,
               stop_time: float, dt: float) -> Path:
-    """Write the SSP package: SystemStructure.ssd, both FMUs, the .ssv files, the road."""
+    """Write the SSP package: SystemStructure.ssd, the FMUs configured for the system
+    (:func:`configured_fmu`), the .ssv files, the road."""
     members = {"SystemStructure.ssd": _ssd(descriptions, stop_time, dt)}
     for instance, description in descriptions.items():
         variables = _variables(description, values[instance])
         members[f"resources/{instance}.ssv"] = _ssv(instance, values[instance], variables)
-    files = {f"resources/{identifier}.fmu": fmu_dir / f"{identifier}.fmu"
-             for identifier in COMPONENTS.values()}
-    if road is not None:
-        files[f"resources/{ROAD_FILE}"] = road
+    fmus = {f"resources/{COMPONENTS[instance]}.fmu":
+            configured_fmu(fmu_dir / f"{COMPONENTS[instance]}.fmu", values[instance])
+            for instance in descriptions}
     with _atomic(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         for name, data in members.items():
             zf.writestr(name, data)
-        for name, source in files.items():
+        for name, data in fmus.items():
             # FMUs are zip files already: stored, not compressed twice.
-            compression = zipfile.ZIP_STORED if name.endswith(".fmu") else zipfile.ZIP_DEFLATED
-            zf.write(source, name, compress_type=compression)
+            zf.writestr(name, data, compress_type=zipfile.ZIP_STORED)
+        if road is not None:
+            zf.write(road, f"resources/{ROAD_FILE}")
     return path
 
 
@@ -292,6 +345,7 @@ def _xml_bytes(root: ET.Element) -> bytes:
 
 
 __all__ = [
-    "COMPONENTS", "CONNECTIONS", "OSP_FILE", "ROAD_FILE", "SSP_FILE", "system_parameters",
+    "COMPONENTS", "CONNECTIONS", "OSP_FILE", "ROAD_FILE", "SSP_FILE", "configured_fmu",
+    "system_parameters",
     "write_osp", "write_ssp", "write_system_files",
 ]

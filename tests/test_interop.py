@@ -23,12 +23,12 @@ by the coupling error of the step, the same for all three.
 
 from __future__ import annotations
 
+import io
 import os
 import re
 import shutil
-import site
 import subprocess
-import sysconfig
+import tempfile
 import zipfile
 from dataclasses import replace
 from pathlib import Path
@@ -38,6 +38,7 @@ import pytest
 from fmpy import read_model_description
 
 # isort: split
+from cbv_cosim.build import native_limitation
 from cbv_cosim.cosim import (
     BRIDGE_RECORD,
     VEHICLE_RECORD,
@@ -181,11 +182,50 @@ def test_ssp_package_is_valid_and_complete(system_dir, road):
         names = set(zf.namelist())
         assert {"SystemStructure.ssd", "resources/VehicleTire.fmu", "resources/Bridge.fmu",
                 "resources/vehicle.ssv", "resources/bridge.ssv", f"resources/{ROAD_FILE}"} <= names
-        for name in ("VehicleTire.fmu", "Bridge.fmu", ROAD_FILE):
-            assert zf.read(f"resources/{name}") == (system_dir / name).read_bytes(), name
+        assert zf.read(f"resources/{ROAD_FILE}") == (system_dir / ROAD_FILE).read_bytes()
+        for instance, model in (("vehicle", "VehicleTire"), ("bridge", "Bridge")):
+            _check_configured(zf.read(f"resources/{model}.fmu"), system_dir / f"{model}.fmu",
+                              expected[instance])
     paper = road_for_scenario(Scenario())  # PT1: ISO 8608 class A, seed 0
     np.testing.assert_array_equal(road.x, paper.x)
     np.testing.assert_array_equal(road.z, paper.z)
+
+
+def _check_configured(configured: bytes, original: Path, values: dict) -> None:
+    """The SSP's FMU is the built one but for its model description, whose
+    parameter start values are the system's (and whose GUID is its own)."""
+    with zipfile.ZipFile(io.BytesIO(configured)) as copy, zipfile.ZipFile(original) as built:
+        assert copy.namelist() == [*built.namelist(), "resources/modelDescription.xml"]
+        for name in built.namelist():
+            if name != "modelDescription.xml":
+                assert copy.read(name) == built.read(name), name
+        assert copy.read("resources/modelDescription.xml") == copy.read("modelDescription.xml")
+        (tmp := Path(tempfile.mkdtemp()) / "copy.fmu").write_bytes(configured)
+    copy_md, built_md = read_model_description(str(tmp)), read_model_description(str(original))
+    assert copy_md.guid != built_md.guid
+    starts = {v.name: v.start for v in copy_md.modelVariables if v.causality == "parameter"}
+    for name, value in values.items():
+        assert starts[name] == (repr(value) if isinstance(value, float) else str(value)), name
+    others = {v.name: v.start for v in built_md.modelVariables if v.name not in values}
+    assert {n: v.start for n, v in ((v.name, v) for v in copy_md.modelVariables)
+            if n in others} == others
+
+
+def test_a_configured_fmu_starts_from_its_model_description(system_dir, tmp_path):
+    # No parameter is set: the FMU takes the system's values from its own description.
+    from fmpy import simulate_fmu
+
+    with zipfile.ZipFile(system_dir / SSP_FILE) as zf:
+        (tmp_path / "VehicleTire.fmu").write_bytes(zf.read("resources/VehicleTire.fmu"))
+    configured = simulate_fmu(str(tmp_path / "VehicleTire.fmu"), stop_time=0.2,
+                              output_interval=DT, output=["tire.Fz"])
+    plain = simulate_fmu(str(system_dir / "VehicleTire.fmu"), stop_time=0.2,
+                         output_interval=DT, output=["tire.Fz"])
+    given = simulate_fmu(str(system_dir / "VehicleTire.fmu"), stop_time=0.2,
+                         output_interval=DT, output=["tire.Fz"],
+                         start_values={"road_file": str(system_dir / ROAD_FILE)})
+    np.testing.assert_array_equal(configured["tire.Fz"], given["tire.Fz"])
+    assert np.ptp(plain["tire.Fz"]) < 1.0 < np.ptp(configured["tire.Fz"])  # flat vs rough
 
 
 def test_fmpy_rejects_an_invalid_ssd(system_dir, tmp_path):
@@ -226,6 +266,18 @@ def _fmpy_run(ssp: Path):
     with string_parameters():
         return simulate_ssp(str(ssp), stop_time=STOP, step_size=DT,
                             parameter_set=ssp_parameter_set(ssp))
+
+
+def test_fmpy_simulate_ssp_needs_no_help(system_dir, tmp_path):
+    # The FMUs inside carry the system's parameters: fmpy as it is gives the run
+    # that our parameter set and String support give.
+    from fmpy.ssp.simulation import simulate_ssp
+
+    bare = simulate_ssp(str(system_dir / SSP_FILE), stop_time=STOP, step_size=DT)
+    helped = _fmpy_run(system_dir / SSP_FILE)
+    for _, (instance, variable) in COMPARED.items():
+        name = f"{instance}.{variable}"
+        np.testing.assert_array_equal(bare[name], helped[name], err_msg=name)
 
 
 def test_fmpy_simulate_ssp_is_jacobi_from_zero_coupling_data(system_dir, master, monolithic,
@@ -367,25 +419,15 @@ int main(int argc, char** argv)
 """
 
 
-def libpython() -> Path | None:
-    """The shared libpython of this interpreter, if it was built with one."""
-    name, libdir = sysconfig.get_config_var("LDLIBRARY"), sysconfig.get_config_var("LIBDIR")
-    if not name or not libdir or not name.endswith(".so") and ".so." not in name:
-        return None
-    path = Path(libdir) / name
-    return path if path.exists() else None
-
-
-def test_a_c_host_runs_the_osp_file_with_libpython_preloaded(system_dir, tmp_path):
+def test_a_c_host_runs_the_osp_file_through_libcosimc(system_dir, tmp_path):
     _libcosim()
     import libcosimpy
 
     compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if compiler is None:
         pytest.skip("no C compiler to build the host")
-    preload = libpython()
-    if preload is None:
-        pytest.skip("this Python has no shared libpython, which a C host has to load")
+    if native_limitation():
+        pytest.skip(native_limitation())
     libdir = Path(libcosimpy.__file__).parent / "libcosimc"
     (tmp_path / "host.c").write_text(C_HOST)
     host = tmp_path / "host"
@@ -394,14 +436,10 @@ def test_a_c_host_runs_the_osp_file_with_libpython_preloaded(system_dir, tmp_pat
     refs = {v.name: v.valueReference
             for v in read_model_description(str(system_dir / "VehicleTire.fmu")).modelVariables}
     args = [str(host), str(system_dir / OSP_FILE), repr(STOP), "vehicle", str(refs["u_t"])]
-    # The embedded interpreter finds this environment's numpy through PYTHONPATH.
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(site.getsitepackages())}
-    env.pop("LD_PRELOAD", None)
-    bare = subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)
-    assert bare.returncode != 0
-    assert re.search(r"undefined symbol: _?Py", bare.stdout + bare.stderr), bare
-    run = subprocess.run(args, env={**env, "LD_PRELOAD": str(preload)}, capture_output=True,
-                         text=True, timeout=120)
+    # Nothing that helps the FMU find Python: its native layer does that.
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    run = subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     CosimExecution, CosimObserver = _libcosim()
     in_python = _libcosim_run(CosimExecution.from_osp_config_file(str(system_dir / OSP_FILE)),

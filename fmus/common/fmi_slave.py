@@ -40,8 +40,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import struct
 from typing import Any, ClassVar
+from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
 
 import numpy as np
@@ -158,6 +160,49 @@ class CosimSlave(Fmi2Slave):
         self._build_token: object | None = None  # identifies the built physics
         self._build_key: tuple | None = None  # the parameters and times it was built for
         self._stale = True  # Initialization Mode: a value changed since outputs were made
+        self._use_described_starts()
+
+    def _use_described_starts(self) -> None:
+        """Take the parameters' start values from the FMU's own modelDescription.xml.
+
+        They are the table's in an FMU as built; a copy configured for a system
+        (the FMUs inside ``CBV.ssp``) carries that system's values there, so that a
+        host which sets no parameters (ecos without ``--parameterSet``) runs the
+        system as described. The file sits beside ``resources/``, where a host may
+        not have unpacked it (fmpy's ``simulate_fmu`` unpacks only ``binaries/`` and
+        ``resources/``), so a configured copy also holds it as
+        ``resources/modelDescription.xml``. With neither (the builder's own
+        instance) the table stands."""
+        if not isinstance(self.resources, str) or not self.resources:
+            return
+        folder = self.resources.rstrip("/\\")
+        for path in (os.path.join(os.path.dirname(folder), "modelDescription.xml"),
+                     os.path.join(folder, "modelDescription.xml")):
+            try:
+                root = ElementTree.parse(path).getroot()
+                break
+            except (OSError, ElementTree.ParseError):
+                continue
+        else:
+            return
+        convert = {"Real": float, "Integer": int, "String": str}
+        index = {v.name: vr for vr, v in enumerate(self._table) if v.causality == "parameter"}
+        for variable in root.iter("ScalarVariable"):
+            vr = index.get(variable.get("name", ""))
+            if vr is None:
+                continue
+            row = self._table[vr]
+            typed = variable.find(row.type)
+            start = None if typed is None else typed.get("start")
+            # pythonfmu writes Reals with 16 digits, which need not round-trip: a start
+            # that is the table's so written is the table's, exactly.
+            if start is None or row.type == "Real" and start == f"{row.start:.16g}":
+                continue
+            try:
+                self._values[vr] = convert[row.type](start)
+            except ValueError:
+                self._fail(f"modelDescription.xml gives {row.name} the start value {start!r}, "
+                           f"which is not a {row.type}")
 
     # -- physics hooks (subclasses) ------------------------------------------------
     def _build(self, p: dict[str, Any], resources: dict[str, Any] | None) -> dict[str, Any]:
