@@ -8,6 +8,10 @@ bindings, only a ``parameter_set`` argument whose names are hierarchical
 ``initial_state``. :func:`ssp_parameter_set` gives the first from the package's
 own ``.ssv`` files; :func:`string_parameters` adds the second for the duration
 of a ``with`` block. Nothing else of fmpy's algorithm is changed.
+
+The package as ``cbv build`` writes it needs neither: its FMUs are configured
+with the system's values as start values (:func:`.system_files.configured_fmu`).
+These serve a package whose ``.ssv`` files were edited afterwards.
 """
 
 from __future__ import annotations

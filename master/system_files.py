@@ -233,7 +233,8 @@ def write_ssp(path: Path, fmu_dir: Path, descriptions: dict, values: dict, road:
     members = {"SystemStructure.ssd": _ssd(descriptions, stop_time, dt)}
     for instance, description in descriptions.items():
         variables = _variables(description, values[instance])
-        members[f"resources/{instance}.ssv"] = _ssv(instance, values[instance], variables)
+        # One set name for all: ecos merges equally named sets into one it can apply.
+        members[f"resources/{instance}.ssv"] = _ssv(SYSTEM_NAME, values[instance], variables)
     fmus = {f"resources/{COMPONENTS[instance]}.fmu":
             configured_fmu(fmu_dir / f"{COMPONENTS[instance]}.fmu", values[instance])
             for instance in descriptions}
