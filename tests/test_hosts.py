@@ -40,7 +40,7 @@ AGREE = 1e-12
 RECORDED = {"u_t": ("vehicle", "u_t"), "u_v": ("vehicle", "u_v"), "Fz": ("vehicle", "tire.Fz"),
             "w_mid": ("bridge", "sensor.w"), "a_mid": ("bridge", "sensor.a")}
 
-pytestmark = pytest.mark.skipif(bool(native_limitation()), reason=native_limitation() or "-")
+needs_layer = pytest.mark.skipif(bool(native_limitation()), reason=native_limitation() or "-")
 
 
 def _scenario() -> Scenario:
@@ -132,12 +132,14 @@ def _check_against_master(stdout: str, master) -> None:
         assert error <= AGREE, (name, error)
 
 
+@needs_layer
 def test_a_plain_c_host_runs_the_pair_without_preload(c_host, host_config, master):
     run = _run_host(c_host, host_config)
     assert run.returncode == 0, run.stderr[-2000:]
     _check_against_master(run.stdout, master)
 
 
+@needs_layer
 def test_fifty_load_instantiate_free_cycles_then_a_run(c_host, host_config, master):
     run = _run_host(c_host, host_config, "50")
     assert run.returncode == 0, run.stderr[-2000:]
@@ -149,6 +151,7 @@ def test_fifty_load_instantiate_free_cycles_then_a_run(c_host, host_config, mast
     assert after - before < 4 * 1024, (before, after)
 
 
+@needs_layer
 def test_a_host_whose_python_cannot_import_numpy_survives(c_host, host_config, tmp_path):
     broken = tmp_path / "site" / "numpy"
     broken.mkdir(parents=True)
@@ -164,6 +167,7 @@ def test_a_host_whose_python_cannot_import_numpy_survives(c_host, host_config, t
     assert "host: fmi2Instantiate failed for vehicle" in run.stderr
 
 
+@needs_layer
 def test_a_missing_fmu_binary_is_an_error_status_not_a_crash(c_host, host_config, tmp_path):
     config = host_config.read_text()
     vehicle_dir = config.split("\n")[0].split()[2]
@@ -177,6 +181,7 @@ def test_a_missing_fmu_binary_is_an_error_status_not_a_crash(c_host, host_config
     assert "cannot load the FMU's runtime" in run.stderr
 
 
+@needs_layer
 def test_the_layer_finds_pythonfmus_finalizer_in_the_symbol_table(system_dir):
     nm = shutil.which("nm")
     if nm is None:
@@ -193,6 +198,7 @@ def test_the_layer_finds_pythonfmus_finalizer_in_the_symbol_table(system_dir):
         symbol_offset(runtime, "no_such_function")
 
 
+@needs_layer
 def test_the_model_description_says_what_the_fmu_needs(system_dir):
     for name in ("VehicleTire.fmu", "Bridge.fmu"):
         text = read_model_description(str(system_dir / name)).description
@@ -230,6 +236,7 @@ def _read_ecos_csv(path: Path) -> dict[str, np.ndarray]:
     return {name: np.array(values) for name, values in columns.items()}
 
 
+@needs_layer
 def test_ecos_runs_the_ssp_file_as_written(system_dir, master, tmp_path):
     program, env = _ecos(tmp_path)
     ssp = system_dir / SSP_FILE
@@ -251,6 +258,7 @@ def test_ecos_runs_the_ssp_file_as_written(system_dir, master, tmp_path):
         assert np.max(np.abs(result["bridge::sensor.w"])) > 0.03  # the loaded bridge
 
 
+@needs_layer
 def test_signals_reach_the_host_not_the_embedded_python(c_host, host_config):
     # The interpreter is started without Python's signal handlers: SIGTERM ends the
     # C host as it would without the FMU, not as a KeyboardInterrupt in its code.
@@ -265,3 +273,24 @@ def test_signals_reach_the_host_not_the_embedded_python(c_host, host_config):
         process.kill()
     assert process.returncode == -signal.SIGTERM, err
     assert "KeyboardInterrupt" not in err and "Traceback" not in err
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the layer is Linux's")
+def test_without_a_compiler_the_fmus_are_plain_and_the_build_says_so(tmp_path):
+    import pythonfmu
+
+    out = tmp_path / "fmus"
+    env = {**os.environ, "CC": str(tmp_path / "no-such-cc")}
+    run = subprocess.run([sys.executable, "-m", "cbv_cosim", "build", "--out", str(out)],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr.splitlines() == [
+        f"cbv build: note: no C compiler ({tmp_path / 'no-such-cc'}): the FMUs run in Python "
+        "hosts only; a C/C++ host must preload libpython (docs/interop.md)"]
+    plain = (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64"
+             / "libpythonfmu-export.so").read_bytes()
+    for model in ("VehicleTire", "Bridge"):
+        with zipfile.ZipFile(out / f"{model}.fmu") as fmu:
+            assert fmu.read(f"binaries/linux64/{model}.so") == plain
+            assert f"binaries/linux64/{model}.pythonfmu.so" not in fmu.namelist()
+        assert "Runs its model" not in read_model_description(str(out / f"{model}.fmu")).description
