@@ -20,7 +20,7 @@ _EXPORTS = {
     "scenario_to_dict": "scenario",
     "Scenario": "scenario",
     "ScenarioError": "scenario",
-    "Results": "results",
+    "Results": "results.data",
 }
 
 __all__ = [
@@ -29,9 +29,9 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .api import run, save
-    from .results import Results
-    from .scenario import (
+    from cbv_cosim.api import run, save
+    from cbv_cosim.results import Results
+    from cbv_cosim.scenario import (
         Scenario,
         ScenarioError,
         load_scenario,

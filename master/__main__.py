@@ -1,6 +1,6 @@
 """``python -m cbv_cosim``: the ``cbv`` command."""
 
-from .cli import main
+from cbv_cosim.cli import main
 
 if __name__ == "__main__":
     main()

@@ -5,8 +5,7 @@
     cbv_cosim.save(results, "results/pt1")
 
 ``run`` validates the scenario (whatever form it comes in), builds the road
-profile and hands both to the solver that ``coupling.method`` names. The solver
-modules are imported only when needed, so ``import cbv_cosim`` stays light.
+profile and hands both to the solver that ``coupling.method`` names.
 """
 
 from __future__ import annotations
@@ -16,11 +15,22 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from .results import Results
-from .scenario import Scenario, ScenarioError, load_scenario, scenario_from_dict, validate
+from cbv_cosim.results import Results
+from cbv_cosim.results.files import write_results
+from cbv_cosim.roughness import road_for_scenario
+from cbv_cosim.scenario import Scenario, load_scenario, scenario_from_dict, validate
+from cbv_cosim.solvers.cosim.master import solve_cosim
+from cbv_cosim.solvers.driver import Progress
+from cbv_cosim.solvers.monolithic import solve_monolithic
 
-Progress = Callable[[int, dict], None]
 Solver = Callable[..., Results]
+
+# Which solver each coupling.method runs, and whether it takes FMUs.
+SOLVERS: dict[str, tuple[Solver, bool]] = {
+    "monolithic": (solve_monolithic, False),
+    "implicit": (solve_cosim, True),
+    "explicit": (solve_cosim, True),
+}
 
 
 def as_scenario(scenario: Scenario | Mapping[str, Any] | str | Path) -> Scenario:
@@ -36,45 +46,12 @@ def as_scenario(scenario: Scenario | Mapping[str, Any] | str | Path) -> Scenario
 
 def build_road(scenario: Scenario):
     """The road profile of the run (MODEL.md section 5)."""
-    from .road import road_for_scenario
-
     return road_for_scenario(scenario)
 
 
-def _monolithic() -> Solver:
-    from .monolithic import solve_monolithic
-
-    return solve_monolithic
-
-
-def _cosim() -> Solver:
-    from .cosim import solve_cosim
-
-    return solve_cosim
-
-
-# Which solver each coupling.method runs, and whether it takes FMUs.
-SOLVERS: dict[str, tuple[Callable[[], Solver], bool]] = {
-    "monolithic": (_monolithic, False),
-    "implicit": (_cosim, True),
-    "explicit": (_cosim, True),
-}
-
-
 def solver_for(method: str) -> tuple[Solver, bool]:
-    """The solve function for ``coupling.method`` (imported now) and whether it uses FMUs."""
-    load, uses_fmus = SOLVERS[method]
-    try:
-        return load(), uses_fmus
-    except ModuleNotFoundError as exc:
-        # Only a missing solver module means "not available"; a missing dependency
-        # inside it is a real error and propagates as such.
-        if exc.name not in ("cbv_cosim.cosim", "cbv_cosim.monolithic"):
-            raise
-        raise ScenarioError(
-            f'coupling.method = "{method}" is not available in this installation '
-            f"({exc.name} is missing)", "coupling.method",
-        ) from None
+    """The solve function for ``coupling.method`` and whether it uses FMUs."""
+    return SOLVERS[method]
 
 
 def run(
@@ -108,6 +85,4 @@ def run(
 
 def save(results: Results, out_dir: str | Path, plots: bool = True) -> list[Path]:
     """Write the result files of CONTRACT.md to ``out_dir`` (all of them or none)."""
-    from .output import write_results
-
     return write_results(results, Path(out_dir), plots=plots)

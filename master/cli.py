@@ -16,21 +16,20 @@ from pathlib import Path
 from typing import Any
 
 import click
+import numpy as np
 
-from .common.errors import ConvergenceError, ModelError
-from .scenario import ScenarioError
+from cbv_cosim import api
+from cbv_cosim.bench.sections import run_bench
+from cbv_cosim.errors import EXIT_INPUT, describe, one_line
+from cbv_cosim.fmu_build.builder import build_fmus, native_limitation
+from cbv_cosim.interop.system_files import write_system_files
+from cbv_cosim.paper.command import paper_command
+from cbv_cosim.progress import ProgressBar
+from cbv_cosim.scenario import load_scenario
+from cbv_cosim.sweep import core as sweeps
 
-EXIT_FAILED = 1  # the run (or build, or bench) failed
-EXIT_USAGE = 2  # the command line or the scenario is wrong: nothing was run
+EXIT_USAGE = EXIT_INPUT  # the command line or the scenario is wrong: nothing was run
 EXIT_INTERRUPTED = 130
-
-# Errors whose message is written for the user as it is; anything else is shown
-# with its class name, which is then the most useful single word.
-KNOWN_ERRORS: tuple[type[BaseException], ...] = (ModelError, ConvergenceError, OSError)
-
-
-def one_line(text: str) -> str:
-    return " ".join(str(text).split())
 
 
 def error_status(exc: BaseException) -> tuple[str, int]:
@@ -39,11 +38,7 @@ def error_status(exc: BaseException) -> tuple[str, int]:
         return f"{exc.format_message()} (see '{exc.ctx.command_path} --help')", exc.exit_code
     if isinstance(exc, click.ClickException):
         return exc.format_message(), exc.exit_code
-    if isinstance(exc, ScenarioError | ModelError):  # input the model rejects: nothing ran
-        return str(exc) or type(exc).__name__, EXIT_USAGE
-    if isinstance(exc, KNOWN_ERRORS):
-        return str(exc) or type(exc).__name__, EXIT_FAILED
-    return f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__, EXIT_FAILED
+    return describe(exc)
 
 
 class CbvGroup(click.Group):
@@ -79,9 +74,6 @@ def main() -> None:
               default=Path("build/fmus"), show_default=True, help="Folder for the FMUs.")
 def build(out_dir: Path) -> None:
     """Write VehicleTire.fmu and Bridge.fmu (and the system description files)."""
-    from .build import build_fmus, native_limitation
-    from .system_files import write_system_files
-
     written = dict(build_fmus(out_dir) or {})
     if native_limitation():
         click.echo(f"cbv build: note: {native_limitation()}", err=True)
@@ -105,10 +97,6 @@ def build(out_dir: Path) -> None:
 def run(scenario_file: Path, out_dir: Path | None, overrides: tuple[str, ...],
         no_plots: bool, quiet: bool, fmu_dir: Path | None) -> None:
     """Run one scenario and write its results."""
-    from . import api
-    from .progress import ProgressBar
-    from .scenario import load_scenario
-
     scenario = load_scenario(scenario_file, overrides)
     out_dir = out_dir if out_dir is not None else Path("results") / scenario_file.stem
     with ProgressBar(scenario, enabled=not quiet) as bar:
@@ -129,8 +117,6 @@ SUMMARY_COLUMNS = (
 
 def summary_lines(results, out_dir: Path, written: Sequence[Path]) -> list[str]:
     """What an engineer checks first: DAF, extrema of the key columns, cost, files."""
-    import numpy as np
-
     s = results.scenario
     springs = "" if s.tire.model == "NSST" else f" with {s.tire.n_springs} springs"
     road = s.road.type
@@ -179,8 +165,6 @@ def sweep(sweep_file: Path, out_dir: Path | None, scheduler: str | None,
     Writes one row per task to DIR/results.parquet (and results.csv). Failed tasks
     are rows with status "error"; the command then exits with status 1.
     """
-    from . import sweep as sweeps
-
     if scheduler and workers:
         raise click.UsageError("--workers sizes the local cluster; with --scheduler, "
                                "start workers with 'dask worker ADDRESS'")
@@ -207,20 +191,12 @@ def sweep(sweep_file: Path, out_dir: Path | None, scheduler: str | None,
         )
 
 
-def _register_paper() -> None:
-    from .paper import paper_command
-
-    main.add_command(paper_command)
-
-
-_register_paper()
+main.add_command(paper_command)
 
 
 @main.command()
 def bench() -> None:
     """Print the performance figures beside their targets."""
-    from .bench import run_bench
-
     run_bench(click.echo)
 
 

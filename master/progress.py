@@ -13,7 +13,9 @@ from __future__ import annotations
 import sys
 from typing import IO, Any
 
-from .scenario import Scenario
+from tqdm import tqdm
+
+from cbv_cosim.scenario import Scenario
 
 # How the figures of ``info`` are labelled on the bar.
 LABELS = {"iterations": "iter/step", "newton": "newton/step"}
@@ -23,8 +25,6 @@ class ProgressBar:
     """A callable ``progress(n, info)`` over a tqdm bar; use as a context manager."""
 
     def __init__(self, scenario: Scenario, *, enabled: bool = True, file: IO[str] | None = None):
-        from tqdm import tqdm
-
         self.dt = scenario.simulation.dt
         self.stop_time = scenario.stop_time
         self.steps = 0

@@ -16,8 +16,10 @@ from difflib import get_close_matches
 from pathlib import Path
 from typing import Any
 
-from .common.errors import ModelError
-from .vehicle_tire.contact import TIRE_MODELS
+import jsonschema
+
+from cbv_cosim.errors import InputError
+from cbv_cosim.vehicle_tire.contact import TIRE_MODELS
 
 
 @dataclass(frozen=True)
@@ -119,12 +121,8 @@ class Scenario:
 # receives a typed, checked Scenario.
 
 
-class ScenarioError(ModelError):
+class ScenarioError(InputError):
     """A scenario the project cannot accept; the message is one line naming the key."""
-
-    def __init__(self, message: str, key: str | None = None):
-        super().__init__(message)
-        self.key = key
 
 
 _SECTIONS: dict[str, type] = {
@@ -232,11 +230,16 @@ _TYPE_WORDS = {
 }
 
 
+def did_you_mean(word: str, known: Iterable[str], prefix: str = "") -> str:
+    """``"; did you mean 'x'?"`` with the known name nearest to ``word``, or nothing."""
+    near = get_close_matches(word, list(known), n=1)
+    return f"; did you mean {prefix + near[0]!r}?" if near else ""
+
+
 def _unknown_key_message(path: list[str], instance: dict, known: Iterable[str]) -> ScenarioError:
     known = list(known)
     extra = sorted(set(instance) - set(known))[0]
-    near = get_close_matches(extra, known, n=1)
-    hint = f"; did you mean {near[0]!r}?" if near else ""
+    hint = did_you_mean(extra, known)
     if not path:
         return ScenarioError(
             f"[{extra}] is not a scenario section (sections: {', '.join(known)}){hint}", extra
@@ -283,8 +286,6 @@ def _check_finite(data: Mapping) -> None:
 
 
 def _validator():
-    import jsonschema  # the import costs ~50 ms: only when a scenario is read
-
     return jsonschema.Draft202012Validator(SCHEMA)
 
 

@@ -2,7 +2,7 @@ from __future__ import annotations
 
 import pytest
 
-from cbv_cosim.build import build_fmus
+from cbv_cosim.fmu_build.builder import build_fmus
 
 
 @pytest.fixture(scope="session")

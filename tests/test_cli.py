@@ -23,10 +23,13 @@ import pytest
 from cli_helpers import assert_one_line_error, cbv
 
 import cbv_cosim
-from cbv_cosim import api, bench, output, plots
+from cbv_cosim import api
+from cbv_cosim.bench import sections as bench
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.progress import ProgressBar
-from cbv_cosim.results import TIMESERIES_COLUMNS, Results
+from cbv_cosim.results import files as output
+from cbv_cosim.results import plots
+from cbv_cosim.results.data import TIMESERIES_COLUMNS, Results
 from cbv_cosim.scenario import Scenario, ScenarioError, load_scenario
 from cbv_cosim.vehicle_tire.road import RoadProfile
 
@@ -148,17 +151,6 @@ def test_run_failures(tmp_path, capsys, monkeypatch, exc, fragments):
     assert status == 1
     assert_one_line_error(err, *fragments)
     assert not out.exists()
-
-
-def test_unavailable_method_is_a_scenario_error(tmp_path, capsys, monkeypatch):
-    def missing():
-        raise ModuleNotFoundError("No module named 'cbv_cosim.cosim'", name="cbv_cosim.cosim")
-
-    monkeypatch.setitem(api.SOLVERS, "implicit", (missing, True))
-    monkeypatch.setattr(api, "build_road", fake_road)
-    status, _, err = cbv(capsys, "run", str(scenario_file(tmp_path)), "--out", str(tmp_path / "o"))
-    assert status == 2
-    assert_one_line_error(err, 'coupling.method = "implicit" is not available')
 
 
 def test_real_process_reports_one_line(tmp_path):

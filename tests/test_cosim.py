@@ -11,10 +11,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cbv_cosim.cosim import CouplingError, solve_cosim
-from cbv_cosim.monolithic import solve_monolithic
-from cbv_cosim.road import road_for_scenario
+from cbv_cosim.roughness import road_for_scenario
 from cbv_cosim.scenario import CouplingConfig, RoadConfig, Scenario, SimulationConfig
+from cbv_cosim.solvers.cosim.master import CouplingError, solve_cosim
+from cbv_cosim.solvers.monolithic import solve_monolithic
 from cbv_cosim.vehicle_tire.road import RoadProfile
 
 COMPARED = ("u_v", "u_t", "w_mid", "a_v", "a_mid", "Fz")
@@ -151,16 +151,16 @@ def test_non_convergence_names_the_time(fmu_dir):
 
 
 def test_nan_reaching_an_fmu_is_an_error_naming_the_time(fmu_dir, monkeypatch):
-    from cbv_cosim import cosim
+    from cbv_cosim.solvers.cosim import coupled
 
-    original = cosim.Coupled.step_vehicle
+    original = coupled.Coupled.step
 
-    def poisoned(self, t, dt, y):
-        if t >= 0.01:
+    def poisoned(self, name, t, dt, y):
+        if name == "vehicle" and t >= 0.01:
             y = np.full_like(y, np.nan)
-        return original(self, t, dt, y)
+        return original(self, name, t, dt, y)
 
-    monkeypatch.setattr(cosim.Coupled, "step_vehicle", poisoned)
+    monkeypatch.setattr(coupled.Coupled, "step", poisoned)
     s = _scenario(stop=0.05)
     with pytest.raises(Exception, match=r"t = 0\.01") as info:
         solve_cosim(s, road_for_scenario(s), fmu_dir=fmu_dir)
@@ -168,7 +168,7 @@ def test_nan_reaching_an_fmu_is_an_error_naming_the_time(fmu_dir, monkeypatch):
 
 
 def test_nan_coming_out_of_an_fmu_is_an_error_naming_the_time(fmu_dir, monkeypatch):
-    from cbv_cosim import fmu_runner
+    from cbv_cosim.solvers.cosim import fmu_runner
 
     # The bridge FMU starts answering NaN once it has stepped past t = 0.02 s.
     original_step, original_read = fmu_runner.FmuRunner.do_step, fmu_runner.FmuRunner.read

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from cbv_cosim.coupling import ACCELERATIONS, IQNILS, make_acceleration
+from cbv_cosim.solvers.cosim.accelerations import BY_NAME as ACCELERATIONS
+from cbv_cosim.solvers.cosim.accelerations import IQNILS, make_acceleration
 
 
 def _linear_map(seed: int, n: int = 4, gain: float = 0.8):

@@ -17,8 +17,8 @@ from fmpy.fmi2 import (
 from fmpy.validation import validate_fmu
 
 from cbv_cosim.bridge.beam import ModalBeam
-from cbv_cosim.build import package_dir
-from cbv_cosim.reference_results import (
+from cbv_cosim.fmu_build.builder import package_dir
+from cbv_cosim.fmu_build.reference import (
     BRIDGE,
     VEHICLE,
     bridge_reference,
@@ -237,7 +237,7 @@ def test_fmus_are_stale_when_missing_or_built_from_other_sources(fmu_dir, tmp_pa
     import shutil
     import zipfile
 
-    from cbv_cosim.build import fmus_are_stale
+    from cbv_cosim.fmu_build.builder import fmus_are_stale
 
     assert not fmus_are_stale(fmu_dir)
     assert fmus_are_stale(tmp_path / "nothing here")

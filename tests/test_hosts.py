@@ -25,11 +25,12 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from cbv_cosim.build import native_limitation
-from cbv_cosim.cosim import BRIDGE_IN, BRIDGE_OUT, VEHICLE_IN, VEHICLE_OUT, solve_cosim
-from cbv_cosim.native import symbol_offset
+from cbv_cosim.fmu_build.builder import native_limitation
+from cbv_cosim.fmu_build.native import symbol_offset
+from cbv_cosim.interop.system_files import ROAD_FILE, SSP_FILE, write_system_files
 from cbv_cosim.scenario import Scenario
-from cbv_cosim.system_files import ROAD_FILE, SSP_FILE, system_parameters, write_system_files
+from cbv_cosim.solvers.cosim.master import solve_cosim
+from cbv_cosim.system import coupled_system
 from cbv_cosim.vehicle_tire.road import read_road_csv
 
 HERE = Path(__file__).resolve().parent
@@ -90,7 +91,8 @@ def c_host(tmp_path_factory) -> Path:
 def host_config(system_dir, tmp_path_factory) -> Path:
     """The pair, unpacked, with the system's parameters and connections."""
     work = tmp_path_factory.mktemp("c_host_run")
-    parameters = system_parameters(_scenario(), str(system_dir / ROAD_FILE))
+    system = coupled_system(_scenario(), str(system_dir / ROAD_FILE))
+    parameters = system.parameters()
     lines, variables = [], {}
     for instance, model in (("vehicle", "VehicleTire"), ("bridge", "Bridge")):
         with zipfile.ZipFile(system_dir / f"{model}.fmu") as fmu:
@@ -104,11 +106,9 @@ def host_config(system_dir, tmp_path_factory) -> Path:
             kind = {"Real": "R", "Integer": "I", "String": "S"}[v.type]
             text = repr(value) if kind == "R" else str(value)
             lines.append(f"param {instance} {kind} {v.valueReference} {text}")
-    for source, outs, target, ins in (("vehicle", VEHICLE_OUT, "bridge", BRIDGE_IN),
-                                      ("bridge", BRIDGE_OUT, "vehicle", VEHICLE_IN)):
-        for out, inp in zip(outs, ins, strict=True):
-            lines.append(f"link {source} {variables[source][out].valueReference} "
-                         f"{target} {variables[target][inp].valueReference}")
+    for c in system.connections:
+        lines.append(f"link {c.source} {variables[c.source][c.output].valueReference} "
+                     f"{c.target} {variables[c.target][c.input].valueReference}")
     for instance, name in RECORDED.values():
         lines.append(f"record {instance} {variables[instance][name].valueReference}")
     config = work / "system.txt"

@@ -14,7 +14,8 @@ previous communication point, as the master's ``coupling.method = "explicit"``,
 - fmpy's ``simulate_ssp`` initializes each FMU on its own (the bridge unloaded) and
   sets every connector to 0 before the first step, which therefore carries no
   load. It is compared with the master's own Jacobi step
-  (:class:`cbv_cosim.cosim.Jacobi` on :class:`~cbv_cosim.cosim.Coupled`) started
+  (:class:`~cbv_cosim.solvers.cosim.schemes.Jacobi` on
+  :class:`~cbv_cosim.solvers.cosim.coupled.Coupled`) started
   from zero coupling data, to 1e-9, and differs from ``solve_cosim`` by a few 1e-5.
 
 Both are compared with the monolithic solution too: an explicit scheme misses it
@@ -38,28 +39,17 @@ import pytest
 from fmpy import read_model_description
 
 # isort: split
-from cbv_cosim.build import native_limitation
-from cbv_cosim.cosim import (
-    BRIDGE_RECORD,
-    VEHICLE_RECORD,
-    Coupled,
-    Jacobi,
-    solve_cosim,
-    vehicle_parameters,
-)
-from cbv_cosim.fmu_runner import FmuRunner
-from cbv_cosim.interop_fmpy import ssp_parameter_set, string_parameters
-from cbv_cosim.monolithic import solve_monolithic
-from cbv_cosim.road import road_for_scenario
+from cbv_cosim.fmu_build.builder import native_limitation
+from cbv_cosim.interop.fmpy_ssp import ssp_parameter_set, string_parameters
+from cbv_cosim.interop.system_files import OSP_FILE, ROAD_FILE, SSP_FILE, write_system_files
+from cbv_cosim.roughness import road_for_scenario
 from cbv_cosim.scenario import Scenario
-from cbv_cosim.system_files import (
-    CONNECTIONS,
-    OSP_FILE,
-    ROAD_FILE,
-    SSP_FILE,
-    system_parameters,
-    write_system_files,
-)
+from cbv_cosim.solvers.cosim.coupled import Coupled
+from cbv_cosim.solvers.cosim.fmu_runner import FmuRunner
+from cbv_cosim.solvers.cosim.master import RECORD, solve_cosim
+from cbv_cosim.solvers.cosim.schemes import Jacobi
+from cbv_cosim.solvers.monolithic import solve_monolithic
+from cbv_cosim.system import BRIDGE_MODEL, VEHICLE_MODEL, coupled_system
 from cbv_cosim.vehicle_tire.road import read_road_csv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -128,27 +118,29 @@ def jacobi_from_zero(fmu_dir: Path, work: Path) -> dict[str, np.ndarray]:
     each FMU initialized on its own, every coupling value 0 for the first step.
     Columns at t = dt, 2 dt, ..., as the master's."""
     s = _scenario()
+    system = coupled_system(s, str(fmu_dir / ROAD_FILE))
     vehicle = FmuRunner(fmu_dir / "VehicleTire.fmu", "vehicle", work / "vehicle")
     bridge = FmuRunner(fmu_dir / "Bridge.fmu", "bridge", work / "bridge")
     try:
-        c = Coupled(vehicle, bridge)
-        parameters = system_parameters(s, str(fmu_dir / ROAD_FILE))
+        c = Coupled(system, {"vehicle": vehicle, "bridge": bridge})
         for runner, instance in ((vehicle, "vehicle"), (bridge, "bridge")):
             runner.setup(0.0, s.stop_time)  # the stop time only bounds the road check
-            runner.set_parameters(parameters[instance])
+            runner.set_parameters(system.instance(instance).parameters)
             runner.enter_initialization()
             runner.exit_initialization()
         scheme = Jacobi()
         x = np.zeros(8)
+        v_rec = vehicle.signals(list(RECORD[VEHICLE_MODEL]))
+        b_rec = bridge.signals(list(RECORD[BRIDGE_MODEL]))
         rows = []
         for n in range(s.n_steps):
             x = scheme.evaluate(c, n * DT, DT, x)
-            rows.append([(n + 1) * DT, *vehicle.read(c.v_rec), *bridge.read(c.b_rec)])
+            rows.append([(n + 1) * DT, *vehicle.read(v_rec), *bridge.read(b_rec)])
     finally:
         vehicle.close()
         bridge.close()
     table = np.array(rows)
-    names = ["t", *VEHICLE_RECORD.values(), *BRIDGE_RECORD.values()]
+    names = ["t", *RECORD[VEHICLE_MODEL].values(), *RECORD[BRIDGE_MODEL].values()]
     return {name: table[:, j] for j, name in enumerate(names)}
 
 
@@ -173,8 +165,9 @@ def test_ssp_package_is_valid_and_complete(system_dir, road):
         "vehicle": "resources/VehicleTire.fmu", "bridge": "resources/Bridge.fmu"}
     connected = {(a.parent.name, a.name, b.parent.name, b.name)
                  for a, b in get_connections(ssd.system)}
-    assert connected == set(CONNECTIONS)
-    expected = system_parameters(Scenario(), str(system_dir / ROAD_FILE))
+    system = coupled_system(Scenario(), str(system_dir / ROAD_FILE))
+    assert connected == {(c.source, c.output, c.target, c.input) for c in system.connections}
+    expected = system.parameters()
     given = {p.name: p.value for p in ssp_parameter_set(ssp).parameters}
     assert given == {f"{i}.{k}": (repr(v) if isinstance(v, float) else str(v))
                      for i, values in expected.items() for k, v in values.items()}
@@ -359,7 +352,8 @@ def test_fmus_give_their_outputs_in_initialization_mode(system_dir, tmp_path):
     runner = FmuRunner(system_dir / "VehicleTire.fmu", "probe", tmp_path / "probe")
     try:
         runner.setup(0.0, STOP)
-        runner.set_parameters(vehicle_parameters(_scenario(), str(system_dir / ROAD_FILE)))
+        runner.set_parameters(coupled_system(_scenario(), str(system_dir / ROAD_FILE))
+                              .instance("vehicle").parameters)
         runner.enter_initialization()
         signals = runner.signals(["contact.Fz", "tire.Fz", "u_t"])
         provisional = runner.read(signals)

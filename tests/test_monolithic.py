@@ -8,10 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from cbv_cosim import monolithic
 from cbv_cosim.bridge.beam import BridgeModes, ContactLoad, ModalBeam
 from cbv_cosim.common.errors import ConvergenceError
-from cbv_cosim.monolithic import solve_monolithic
 from cbv_cosim.scenario import (
     BridgeConfig,
     Scenario,
@@ -19,6 +17,8 @@ from cbv_cosim.scenario import (
     TireConfig,
     VehicleConfig,
 )
+from cbv_cosim.solvers import monolithic
+from cbv_cosim.solvers.monolithic import solve_monolithic
 from cbv_cosim.vehicle_tire.road import RoadProfile
 
 SPEED = 20.0

@@ -23,10 +23,12 @@ import pytest
 from click.testing import CliRunner
 from matplotlib.image import imread
 
-from cbv_cosim.paper import FIGURES, REPORT_HTML, REPORT_MD, TABLE_CSV, TABLE_MD, paper_command
-from cbv_cosim.paper_analysis import bands, evaluate_claims, peak
-from cbv_cosim.paper_data import MODELS, QUANTITIES, SCENARIOS, STATS, TABLE_I
-from cbv_cosim.paper_runs import INITIAL_STATES, Case, paper_scenario, run_cases
+from cbv_cosim.paper.analysis import bands, peak, settle_time
+from cbv_cosim.paper.claims import evaluate_claims
+from cbv_cosim.paper.command import paper_command
+from cbv_cosim.paper.data import MODELS, QUANTITIES, SCENARIOS, STATS, TABLE_I
+from cbv_cosim.paper.outputs import FIGURES, REPORT_HTML, REPORT_MD, TABLE_CSV, TABLE_MD
+from cbv_cosim.paper.runs import INITIAL_STATES, Case, paper_scenario, run_cases
 
 CELLS = len(SCENARIOS) * len(MODELS) * len(QUANTITIES) * len(STATS)  # 2 x 3 x 9 x 2
 
@@ -238,8 +240,6 @@ def test_start_transient_outlasts_the_papers_tenth_of_a_second(full_runs):
     # The drop of the unloaded start excites the body mode (6.7 Hz, damping ratio
     # 0.125, time constant 0.18 s) and the coupled vehicle-bridge modes (bridge
     # damping 2 %): the difference from the static start lasts about a second.
-    from cbv_cosim.paper_analysis import settle_time
-
     main, start = full_runs
     for model in MODELS:
         assert settle_time(main[("PT1", model)], start[("PT1", model)]) > 0.5, model

@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import re
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text(encoding="utf-8")
@@ -24,12 +21,6 @@ def marked_example(name: str) -> str:
     return match.group(1)
 
 
-def _solver_missing() -> bool:
-    return any(importlib.util.find_spec(m) is None
-               for m in ("cbv_cosim.monolithic", "cbv_cosim.road"))
-
-
-@pytest.mark.skipif(_solver_missing(), reason="the monolithic solver is not installed yet")
 def test_api_example_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)  # the example writes results/ relative to the current folder
     code = marked_example("api")

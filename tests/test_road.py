@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cbv_cosim.bench_road import profile_generation_seconds
+from cbv_cosim.bench.road import profile_generation_seconds
 from cbv_cosim.common.errors import ModelError
-from cbv_cosim.road import (
+from cbv_cosim.roughness import (
     ISO_CLASSES,
     N0,
     filtered_noise_heights,

@@ -18,8 +18,9 @@ import pytest
 # isort: split
 from cli_helpers import assert_one_line_error, cbv
 
-from cbv_cosim import api, cosim, sweep
-from cbv_cosim.results import TIMESERIES_COLUMNS
+from cbv_cosim import api
+from cbv_cosim.results.data import TIMESERIES_COLUMNS
+from cbv_cosim.sweep import core as sweep
 
 pd = pytest.importorskip("pandas")
 distributed = pytest.importorskip("distributed")
@@ -267,7 +268,7 @@ def test_workers_elsewhere_build_the_fmus_once_per_machine(monkeypatch, schedule
     here = sweep.FmuSource("/client/fmus", sweep._host())
     assert sweep.worker_fmu_dir(here) == Path("/client/fmus")  # same machine: the client's
     builds = []
-    monkeypatch.setattr(cosim, "ensure_fmus", lambda d: builds.append(d) or Path("/own/fmus"))
+    monkeypatch.setattr(sweep, "ensure_fmus", lambda d: builds.append(d) or Path("/own/fmus"))
     monkeypatch.setattr(sweep, "_WORKER_FMU_DIRS", {})
     monkeypatch.setattr(sweep, "_host", lambda: "another-machine")
     with distributed.Client(scheduler):  # the lock lives on the scheduler
@@ -278,7 +279,6 @@ def test_workers_elsewhere_build_the_fmus_once_per_machine(monkeypatch, schedule
 
 def test_co_simulation_tasks_use_the_fmus_built_before_them(tmp_path, monkeypatch, scheduler,
                                                             request):
-    pytest.importorskip("cbv_cosim.build")
     fmu_dir = request.getfixturevalue("fmu_dir")  # built once per session (conftest.py)
     monkeypatch.setenv("CBV_FMU_DIR", str(fmu_dir))  # where prepare_fmus looks, and finds them
     path = write(tmp_path, """
@@ -297,22 +297,6 @@ def test_co_simulation_tasks_use_the_fmus_built_before_them(tmp_path, monkeypatc
     assert table.loc[0, "iterations_mean"] == pytest.approx(direct.coupling["iterations_mean"])
     # An implicit co-simulation solves the monolithic equations (MODEL.md section 8).
     assert table.loc[0, "daf"] == pytest.approx(table.loc[1, "daf"], rel=1e-6)
-
-
-def test_co_simulation_without_the_fmu_builder_fails_before_running(tmp_path, monkeypatch,
-                                                                     capsys):
-    real_find_spec = sweep.importlib.util.find_spec
-    monkeypatch.setattr(sweep.importlib.util, "find_spec",
-                        lambda name, *a: None if name == "cbv_cosim.build"
-                        else real_find_spec(name, *a))
-    monkeypatch.chdir(tmp_path)
-    path = write(tmp_path, '[axes]\n"vehicle.speed" = [5.0]\n')  # coupling.method: implicit
-    with pytest.raises(sweep.SweepError, match="cbv_cosim.build is missing"):
-        sweep.prepare_fmus(sweep.plan_tasks(sweep.load_sweep(path)))
-    status, out, err = cbv(capsys, "sweep", str(path))
-    assert status == 2
-    assert_one_line_error(err, '"coupling.method" = "monolithic"')
-    assert not (tmp_path / "results").exists()
 
 
 # --- the command ------------------------------------------------------------------------

@@ -16,14 +16,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cbv_cosim import monolithic
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.common.fmi_slave import decode_state, encode_state
 from cbv_cosim.common.newmark import Newmark
-from cbv_cosim.cosim import solve_cosim
-from cbv_cosim.monolithic import solve_monolithic
-from cbv_cosim.road import road_for_scenario
+from cbv_cosim.roughness import road_for_scenario
 from cbv_cosim.scenario import Scenario
+from cbv_cosim.solvers import monolithic
+from cbv_cosim.solvers.cosim.master import solve_cosim
+from cbv_cosim.solvers.monolithic import solve_monolithic
 from cbv_cosim.vehicle_tire.contact import make_contact
 from cbv_cosim.vehicle_tire.quarter_car import QuarterCar
 from cbv_cosim.vehicle_tire.road import RoadProfile

@@ -60,6 +60,12 @@ class ModalBeam:
     def frequencies_hz(self) -> np.ndarray:
         return self.omega / (2.0 * np.pi)
 
+    def speed_parameter(self, speed: float) -> float:
+        """Speed parameter ``alpha = v / (2 f1 L) = Omega_1 / omega_1`` of a load
+        crossing at ``speed`` (Fryba; ``S_1`` of MODEL.md section 11, with
+        ``Omega_1 = pi v / L``): the moving-load DAF is about ``1 + alpha``."""
+        return float(speed / (2.0 * self.frequencies_hz[0] * self.length))
+
     def static_midspan_deflection(self, P: float) -> float:
         """Truncated-series deflection at midspan under ``P`` at midspan (down negative)."""
         phi = self.shapes(0.5 * self.length)[0]

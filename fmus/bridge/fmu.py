@@ -39,6 +39,11 @@ INPUTS = tuple(
         (f"contact[{k}].My", 0.0, "N.m", f"moment of contact {k} about its position"),
     )
 )
+# The variable names of each contact point, in ContactLoad's and BridgeKinematics' order.
+CONTACT_INPUTS = tuple(tuple(f"contact[{k}].{n}" for n in ("x", "v", "Fz", "My"))
+                       for k in range(1, N_CONTACTS + 1))
+CONTACT_OUTPUTS = tuple(tuple(f"contact[{k}].{n}" for n in ("w", "slope", "w_rate", "slope_rate"))
+                        for k in range(1, N_CONTACTS + 1))
 OUTPUTS = (
     *(
         row
@@ -87,24 +92,26 @@ class BridgeSlave(CosimSlave):
         self.modes = BridgeModes(beam)
         return {}
 
-    def _contacts(self, inputs: tuple) -> list[ContactLoad]:
-        return [ContactLoad(*inputs[i:i + 4]) for i in range(0, 4 * N_CONTACTS, 4)]
+    def _contacts(self, inputs: dict[str, Any]) -> list[ContactLoad]:
+        return [ContactLoad(x=inputs[x], v=inputs[v], Fz=inputs[Fz], My=inputs[My])
+                for x, v, Fz, My in CONTACT_INPUTS]
 
-    def _outputs(self, contacts: list[ContactLoad]) -> tuple:
-        out = []
-        for c in contacts:
+    def _outputs(self, contacts: list[ContactLoad]) -> dict[str, Any]:
+        out = {}
+        for c, (w, slope, w_rate, slope_rate) in zip(contacts, CONTACT_OUTPUTS, strict=True):
             k = self.modes.kinematics(c.x, c.v)
-            out += (k.w, k.slope, k.w_rate, k.slope_rate)
-        return (*out, *self.modes.sensor(self.sensor_x))
+            out[w], out[slope], out[w_rate], out[slope_rate] = k.w, k.slope, k.w_rate, k.slope_rate
+        out["sensor.w"], out["sensor.v"], out["sensor.a"] = self.modes.sensor(self.sensor_x)
+        return out
 
-    def _initialize(self, inputs: tuple) -> tuple:
+    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
         # At rest and undeformed, with the accelerations the initial loads give
         # (MODEL.md sections 7 and 8: the master sets them before this call).
         contacts = self._contacts(inputs)
         self.modes.initialize(contacts)
         return self._outputs(contacts)
 
-    def _step(self, t: float, dt: float, inputs: tuple) -> tuple:
+    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
         contacts = self._contacts(inputs)
         self.modes.step(dt, contacts)
         return self._outputs(contacts)

@@ -211,11 +211,12 @@ class CosimSlave(Fmi2Slave):
         ``resources`` given, use them instead of reading anything."""
         raise NotImplementedError
 
-    def _initialize(self, inputs: tuple) -> tuple:
-        """Set the physics' state at the start time; return the outputs."""
+    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
+        """Set the physics' state at the start time; return the outputs. Inputs and
+        outputs are ``{variable name: value}``."""
         raise NotImplementedError
 
-    def _step(self, t: float, dt: float, inputs: tuple) -> tuple:
+    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
         """One communication step from ``t`` with the inputs as step-end values."""
         raise NotImplementedError
 
@@ -405,21 +406,23 @@ class CosimSlave(Fmi2Slave):
     def terminate(self):
         pass
 
-    def _checked_inputs(self, where: str) -> tuple:
-        inputs = tuple(self._values[self._input_slice])
-        if math.isfinite(sum(inputs)):  # one test for the common, all-finite case
-            return inputs
-        for name, value in zip(self._input_names, inputs, strict=True):
-            if not math.isfinite(value):
-                raise _Refused(f"input {name} = {value!r} is not finite ({where})")
-        return inputs
+    def _checked_inputs(self, where: str) -> dict[str, Any]:
+        """The inputs by name, unless one is not finite."""
+        inputs = self._values[self._input_slice]
+        if not math.isfinite(sum(inputs)):  # one test for the common, all-finite case
+            for name, value in zip(self._input_names, inputs, strict=True):
+                if not math.isfinite(value):
+                    raise _Refused(f"input {name} = {value!r} is not finite ({where})")
+        return dict(zip(self._input_names, inputs, strict=True))
 
-    def _write_outputs(self, outputs: tuple, t: float) -> None:
-        if not math.isfinite(sum(outputs)):  # one test for the common, all-finite case
-            for name, value in zip(self._output_names, outputs, strict=True):
+    def _write_outputs(self, outputs: dict[str, Any], t: float) -> None:
+        """Take the physics' outputs, by name; a missing one is a bug (KeyError)."""
+        values = [outputs[name] for name in self._output_names]
+        if not math.isfinite(sum(values)):  # one test for the common, all-finite case
+            for name, value in zip(self._output_names, values, strict=True):
                 if not math.isfinite(value):
                     raise _Refused(f"output {name} = {value!r} at t = {t:.9g} s is not finite")
-        self._values[self._output_slice] = outputs
+        self._values[self._output_slice] = values
 
     def _fail(self, message: str) -> None:
         """Enter the error state: log, and refuse to step from now on."""

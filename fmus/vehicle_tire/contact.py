@@ -117,6 +117,12 @@ class ContactModel:
     def _setup(self, radius: float) -> None:
         """Set ``xi``, ``cos_theta``, ``sin_theta`` and ``lo`` of the geometry."""
 
+    def patch_length(self, n_active: float) -> float:
+        """Length of the road covered by ``n_active`` adjacent springs in contact,
+        ``n_active Lc / n`` (each spring stands for a cell of width ``Lc / n`` around
+        its offset ``xi_i = (i - (n+1)/2) Lc/n``, MODEL.md section 4)."""
+        return n_active * self.footprint_length / self.n
+
     def compression(self, u_t: float, h: np.ndarray) -> np.ndarray:
         """Spring compressions ``delta_i`` (positive = compressed)."""
         return self.lo - (self.lo + u_t - h) * self.inv_cos

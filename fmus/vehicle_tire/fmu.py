@@ -101,18 +101,28 @@ class VehicleTireSlave(CosimSlave):
         road.require_covers(x0 - self._reach, x1 + self._reach)
         return {"road_x": road.x, "road_z": road.z, "road_name": road.name}
 
-    def _outputs(self) -> tuple:
+    def _outputs(self) -> dict[str, Any]:
         vt = self.vehicle
         o = vt.outputs
         (u_v, u_t), (v_v, v_t), (a_v, a_t) = vt.u.tolist(), vt.v.tolist(), vt.a.tolist()
-        return (vt.x_c, vt.speed, o.Fz_bridge, o.My, o.Fx, o.stiffness, o.n_active,
-                u_v, v_v, a_v, u_t, v_t, a_t, o.Fz)
+        return {
+            "contact.x": vt.x_c, "contact.v": vt.speed, "contact.Fz": o.Fz_bridge,
+            "contact.My": o.My, "contact.Fx": o.Fx, "contact.stiffness": o.stiffness,
+            "contact.n_active": o.n_active, "u_v": u_v, "v_v": v_v, "a_v": a_v,
+            "u_t": u_t, "v_t": v_t, "a_t": a_t, "tire.Fz": o.Fz,
+        }
 
-    def _initialize(self, inputs: tuple) -> tuple:
-        self.vehicle.initialize(self._initial_state, BridgeKinematics(*inputs))
+    @staticmethod
+    def _kinematics(inputs: dict[str, Any]) -> BridgeKinematics:
+        return BridgeKinematics(w=inputs["contact.w"], slope=inputs["contact.slope"],
+                                w_rate=inputs["contact.w_rate"],
+                                slope_rate=inputs["contact.slope_rate"])
+
+    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
+        self.vehicle.initialize(self._initial_state, self._kinematics(inputs))
         return self._outputs()
 
-    def _step(self, t: float, dt: float, inputs: tuple) -> tuple:
+    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
         vt = self.vehicle
         road = vt.footprint.road
         if road is not None:
@@ -125,7 +135,7 @@ class VehicleTireSlave(CosimSlave):
                     f"footprint reaches [{x - self._reach:g}, {x + self._reach:g}] m "
                     f"at t = {t + dt:.9g} s"
                 )
-        vt.step(dt, BridgeKinematics(*inputs))
+        vt.step(dt, self._kinematics(inputs))
         return self._outputs()
 
     def _physics_state(self) -> dict[str, Any]:

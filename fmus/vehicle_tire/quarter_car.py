@@ -51,6 +51,25 @@ class QuarterCar:
     def weight(self) -> float:
         return (self.m_v + self.m_t) * self.g
 
+    @property
+    def body_frequency(self) -> float:
+        """Angular frequency of the body on its suspension over a fixed wheel,
+        ``omega_v = sqrt(k_s / m_v)`` (rad/s; MODEL.md section 3 with ``u_t = 0``)."""
+        return float(np.sqrt(self.k_s / self.m_v))
+
+    @property
+    def body_damping_ratio(self) -> float:
+        """Damping ratio of the body mode over a fixed wheel,
+        ``zeta_v = c_s / (2 sqrt(k_s m_v))`` (MODEL.md section 3 with ``u_t = 0``)."""
+        return float(self.c_s / (2.0 * np.sqrt(self.k_s * self.m_v)))
+
+    @property
+    def body_time_constant(self) -> float:
+        """Decay time constant of the body mode's amplitude over a fixed wheel,
+        ``tau_v = 1 / (zeta_v omega_v)`` (s): the free vibration decays as
+        ``exp(-t / tau_v)``."""
+        return 1.0 / (self.body_damping_ratio * self.body_frequency)
+
     def static_body(self, u_t: float) -> float:
         """Sprung-mass position in equilibrium over a wheel at ``u_t``."""
         return u_t - self.m_v * self.g / self.k_s

@@ -1,0 +1,189 @@
+"""``cbv bench``: the project's performance figures, each beside its target.
+
+Every section is a function returning a small :class:`Table`; ``SECTIONS`` lists
+them in the order they are printed. A further figure (FMU step costs,
+co-simulation over monolithic ratios, ...) is one more function in that list.
+"""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+from cbv_cosim.bench.fmus import TARGETS_US, fmu_step_costs, layer_overhead
+from cbv_cosim.bench.road import profile_generation_seconds
+from cbv_cosim.fmu_build.builder import native_limitation
+from cbv_cosim.fmu_build.cache import ensure_fmus
+from cbv_cosim.roughness import road_for_scenario
+from cbv_cosim.scenario import Scenario
+from cbv_cosim.solvers.cosim.master import solve_cosim
+from cbv_cosim.solvers.monolithic import solve_monolithic
+
+MONOLITHIC_REPEATS = 5
+
+
+@dataclass
+class Row:
+    figure: str
+    value: float | None  # None: not measured (see note)
+    target: float | None = None  # the value must stay at or below it
+    unit: str = "s"
+    note: str = ""
+
+    @property
+    def status(self) -> str:
+        if self.value is None:
+            return self.note or "n/a"
+        if self.target is None:
+            return self.note
+        verdict = "ok" if self.value <= self.target else "OVER TARGET"
+        return f"{verdict}; {self.note}" if self.note else verdict
+
+
+@dataclass
+class Table:
+    title: str
+    rows: list[Row] = field(default_factory=list)
+
+    def lines(self) -> list[str]:
+        width = max([36, *(len(r.figure) for r in self.rows)])  # aligned across tables
+        out = [self.title, f"  {'figure':<{width}}  {'value':>10}  {'target':>10}  status"]
+        for r in self.rows:
+            value = "-" if r.value is None else f"{r.value:.4g} {r.unit}"
+            target = "-" if r.target is None else f"{r.target:g} {r.unit}"
+            out.append(f"  {r.figure:<{width}}  {value:>10}  {target:>10}  {r.status}")
+        return out
+
+
+def road_generation() -> Table:
+    """PT1 road: 25 m at 1 mm, 12500 harmonics (MODEL.md section 5 asks O(M log M))."""
+    figure, target = "PT1 profile generation (median)", 0.2
+    return Table("Road profile", [Row(figure, profile_generation_seconds(), target)])
+
+
+def pt1_scenario(method: str) -> Scenario:
+    """The default scenario is the paper's PT1: class A, 5 m/s, dt 1 ms, RNMST 250 springs."""
+    s = Scenario()
+    return replace(s, coupling=replace(s.coupling, method=method))
+
+
+def monolithic_pt1() -> Table:
+    """Wall time of the monolithic reference on PT1, stepping only (road built once)."""
+    figure = f"monolithic PT1 run (median of {MONOLITHIC_REPEATS})"
+    target = 1.0
+    scenario = pt1_scenario("monolithic")
+    road = road_for_scenario(scenario)
+    times = [solve_monolithic(scenario, road).wall_time_s for _ in range(MONOLITHIC_REPEATS)]
+    note = f"{scenario.n_steps} steps, min {min(times):.3g} s"
+    return Table("Monolithic solver", [Row(figure, statistics.median(times), target, note=note)])
+
+
+def fmu_steps() -> Table:
+    """One doStep (with its setReal/getReal) of each FMU through fmpy, and a state round trip."""
+    title = "FMU calls (median, microseconds)"
+    costs = fmu_step_costs(ensure_fmus(None))
+    rows = [Row(name, value, TARGETS_US.get(name), unit="us") for name, value in costs.items()]
+    return Table(title, rows)
+
+
+def native_layer() -> Table:
+    """What the FMUs' native layer (for hosts without Python) costs a Python host."""
+    title = "Native layer in a Python host (with / without, same run)"
+    if native_limitation():
+        return Table(title, [Row("native layer", None, note=native_limitation())])
+    ratios = layer_overhead(ensure_fmus(None))
+    return Table(title, [Row(name, value, 1.05, unit="x") for name, value in ratios.items()])
+
+
+COSIM_REPEATS = 3
+BENCH_ACCELERATIONS = ("none", "aitken", "iqn-ils")
+
+
+def _cosim_table(title: str, scenario: Scenario) -> Table:
+    """Monolithic, explicit and implicit wall times of one scenario, measured in one run.
+
+    Repeats are interleaved (every method once, then again) so that a change in
+    the machine's load hits all methods alike; the ratios use medians.
+    """
+    fmu_dir = ensure_fmus(None)
+    road = road_for_scenario(scenario)
+    variants = {
+        "monolithic": replace(scenario.coupling, method="monolithic"),
+        "explicit": replace(scenario.coupling, method="explicit"),
+    }
+    for acc in BENCH_ACCELERATIONS:
+        variants[f"implicit {acc}"] = replace(
+            scenario.coupling, method="implicit", acceleration=acc
+        )
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    iterations: dict[str, float] = {}
+    for _ in range(COSIM_REPEATS):
+        for name, coupling in variants.items():
+            s = replace(scenario, coupling=coupling)
+            if name == "monolithic":
+                res = solve_monolithic(s, road)
+            else:
+                res = solve_cosim(s, road, fmu_dir=fmu_dir)
+            times[name].append(res.wall_time_s)
+            iterations[name] = res.coupling.get("iterations_mean") or 1.0
+    med = {name: statistics.median(t) for name, t in times.items()}
+    steps = scenario.n_steps
+    mono = med["monolithic"]
+    rows = [Row("monolithic wall time", mono, note=f"{1e6 * mono / steps:.0f} us/step")]
+    rows.append(
+        Row(
+            "explicit wall time",
+            med["explicit"],
+            note=f"{1e6 * med['explicit'] / steps:.0f} us/step",
+        )
+    )
+    for acc in BENCH_ACCELERATIONS:
+        name = f"implicit {acc}"
+        rows.append(
+            Row(f"{name} wall time", med[name], note=f"{1e6 * med[name] / steps:.0f} us/step")
+        )
+    rows.append(Row("explicit / monolithic", med["explicit"] / mono, 1.5, unit="x"))
+    rows.append(Row("implicit iqn-ils / monolithic", med["implicit iqn-ils"] / mono, 2.5, unit="x"))
+    for acc in BENCH_ACCELERATIONS:
+        target = 3.0 if acc == "iqn-ils" else None
+        rows.append(
+            Row(f"iterations per step, {acc}", iterations[f"implicit {acc}"], target, unit="it")
+        )
+    return Table(title, rows)
+
+
+def cosim_pt1() -> Table:
+    """The paper's PT1: RNMST 250 springs, dt 1 ms, 5 s simulated."""
+    return _cosim_table("Co-simulation, PT1 (class A, 5 m/s, 5 s)", pt1_scenario("implicit"))
+
+
+def cosim_pt2() -> Table:
+    """The paper's PT2: filtered noise, class A, 20 m/s (the 1.25 s crossing)."""
+    s = pt1_scenario("implicit")
+    s = replace(
+        s, vehicle=replace(s.vehicle, speed=20.0), road=replace(s.road, type="filtered_noise")
+    )
+    return _cosim_table("Co-simulation, PT2 (class A, 20 m/s, 1.25 s)", s)
+
+
+SECTIONS: list[Callable[[], Table]] = [
+    road_generation,
+    monolithic_pt1,
+    fmu_steps,
+    native_layer,
+    cosim_pt1,
+    cosim_pt2,
+]
+
+
+def run_bench(echo: Callable[[str], None] = print) -> list[Table]:
+    """Run every section and print its table as soon as it is measured."""
+    tables = []
+    for section in SECTIONS:
+        table = section()
+        for line in table.lines():
+            echo(line)
+        echo("")
+        tables.append(table)
+    return tables

@@ -1,0 +1,142 @@
+"""Coupling algorithms behind one small interface (STYLE.md: as scipy's OdeSolver).
+
+A communication step is a fixed point ``x = H(x)`` on the coupling data ``x``
+(the bridge kinematics for Gauss-Seidel, both directions for Jacobi). An
+``Acceleration`` proposes the next iterate from the current one and its image;
+the master's loop does not branch on which one it is.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg.lapack import dgels as _dgels
+
+
+class Acceleration:
+    """The interface: ``next_iterate`` proposes the next coupling data from ``x`` and its
+    image ``x_tilde`` (``scale``: the data's magnitudes, for relative measures)."""
+
+    name = ""
+
+    def start_step(self) -> None:
+        """A new communication step begins."""
+
+    def next_iterate(self, x: np.ndarray, x_tilde: np.ndarray, scale: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
+    def end_step(self) -> None:
+        """The step was accepted."""
+
+
+class Plain(Acceleration):
+    """No acceleration: the next iterate is the image, ``x <- H(x)``."""
+
+    name = "none"
+
+    def next_iterate(self, x, x_tilde, scale):
+        return x_tilde.copy()
+
+
+class Aitken(Acceleration):
+    """Aitken's dynamic under-relaxation ``x <- x + omega r``, omega from the last two residuals."""
+
+    name = "aitken"
+
+    def __init__(self, initial_relaxation: float = 1.0):
+        self.initial_relaxation = initial_relaxation
+        self.omega = initial_relaxation
+        self._r_prev: np.ndarray | None = None
+
+    def start_step(self) -> None:
+        self.omega = self.initial_relaxation
+        self._r_prev = None
+
+    def next_iterate(self, x, x_tilde, scale):
+        r = (x_tilde - x) / scale
+        if self._r_prev is not None:
+            dr = r - self._r_prev
+            denom = float(dr @ dr)
+            if denom > 0.0:
+                self.omega = -self.omega * float(self._r_prev @ dr) / denom
+        self._r_prev = r
+        return x + self.omega * (x_tilde - x)
+
+
+class IQNILS(Acceleration):
+    """Interface quasi-Newton with inverse least-squares Jacobian (Degroote et al.).
+
+    Differences of residuals ``V`` and of images ``W`` span the secant
+    information; ``x <- H(x) + W alpha`` with ``alpha = argmin |V alpha + r|``.
+    Columns of the last ``reuse`` accepted steps are kept: the interface
+    Jacobian changes slowly from step to step, so the first iteration of a step
+    is already a quasi-Newton one. At most ``len(x)`` columns, newest first.
+    """
+
+    name = "iqn-ils"
+
+    def __init__(self, reuse: int = 8, initial_relaxation: float = 1.0, qr_filter: float = 1e-10):
+        self.reuse = reuse
+        self.initial_relaxation = initial_relaxation
+        self.qr_filter = qr_filter
+        self._old: list[tuple[np.ndarray, np.ndarray]] = []  # accepted steps' columns, newest first
+        self._old_steps: list[int] = []  # how many columns each kept step contributed
+        self._new: list[tuple[np.ndarray, np.ndarray]] = []  # this step, newest first
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        self._rank = 1 << 30  # columns the last least-squares solve kept
+
+    def start_step(self) -> None:
+        self._new = []
+        self._last = None
+
+    def next_iterate(self, x, x_tilde, scale):
+        r = x_tilde - x
+        if self._last is not None:
+            r_prev, xt_prev = self._last
+            self._new.insert(0, (r - r_prev, x_tilde - xt_prev))
+        self._last = (r, x_tilde)
+        # The coupling data may have fewer independent directions than components (a
+        # contact's position and speed do not iterate): start from one column more
+        # than the last solve could use, the QR filter below trims the rest.
+        columns = (self._new + self._old)[: min(x.size, self._rank + 1)]
+        if not columns:
+            return x + self.initial_relaxation * r
+        # Least squares in scaled units: the coupling data mix metres, radians and rates.
+        V = np.array([c[0] for c in columns]).T / scale[:, None]
+        W = np.array([c[1] for c in columns]).T
+        alpha = self._least_squares(V, -r / scale)
+        keep = alpha is not None
+        while not keep:
+            # QR filter: drop the oldest of the nearly dependent columns, as preCICE's
+            # QR1 filter does, rather than let round-off set the step.
+            V, W = V[:, :-1], W[:, :-1]
+            if V.shape[1] == 0:
+                return x + self.initial_relaxation * r
+            alpha = self._least_squares(V, -r / scale)
+            keep = alpha is not None
+        self._rank = V.shape[1]
+        return x_tilde + W @ alpha
+
+    def _least_squares(self, V: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """``argmin |V alpha - b|`` by QR (LAPACK dgels: at this size the numpy
+        wrappers cost ten times the solve), or None if ``V`` is nearly rank-deficient."""
+        qr, solution, info = _dgels(V, b)
+        n = V.shape[1]
+        diag = np.abs(np.diagonal(qr)[:n])
+        if info != 0 or diag.min() <= self.qr_filter * diag.max():
+            return None
+        return solution[:n]
+
+    def end_step(self) -> None:
+        if self.reuse > 0 and self._new:
+            self._old_steps.insert(0, len(self._new))
+            del self._old_steps[self.reuse:]
+            self._old = (self._new + self._old)[: sum(self._old_steps)]
+        self._new = []
+
+
+# coupling.acceleration -> its class.
+BY_NAME: dict[str, type[Acceleration]] = {"none": Plain, "aitken": Aitken, "iqn-ils": IQNILS}
+
+
+def make_acceleration(name: str) -> Acceleration:
+    return BY_NAME[name]()

@@ -1,0 +1,91 @@
+"""The FMU instances of a :class:`~cbv_cosim.system.System`, connected: what a
+coupling scheme steps, and the start that makes them consistent."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cbv_cosim.errors import RunError
+from cbv_cosim.solvers.cosim.fmu_runner import FmuRunner
+from cbv_cosim.system import System
+
+
+class CouplingError(RunError):
+    """The coupling iteration did not converge, or an FMU failed during the run."""
+
+
+def _finite(values: np.ndarray, names: list[str], instance: str, t: float) -> np.ndarray:
+    """The outputs, unless one is NaN or infinite: then stop before it spreads."""
+    if not math.isfinite(values.sum()):
+        bad = ", ".join(f"{n} = {v}" for n, v in zip(names, values, strict=True)
+                        if not math.isfinite(v))
+        raise CouplingError(f"non-finite output of the {instance} FMU at t = {t:.9g} s: {bad}", t)
+    return values
+
+
+class Coupled:
+    """The runners of a system's instances and the signal sets the master exchanges:
+    per instance, the inputs its connections feed and the outputs they carry away."""
+
+    def __init__(self, system: System, runners: dict[str, FmuRunner]):
+        self.system, self.runners = system, runners
+        self._inputs = {i.name: runners[i.name].signals([c.input for c in system.inputs(i.name)])
+                        for i in system}
+        self._outputs = {i.name: runners[i.name].signals(
+            [c.output for c in system.outputs(i.name)]) for i in system}
+
+    def size(self, name: str) -> int:
+        """How many coupling outputs instance ``name`` has."""
+        return self._outputs[name].n
+
+    def outputs(self, name: str) -> np.ndarray:
+        return self.runners[name].read(self._outputs[name])
+
+    def step(self, name: str, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
+        """Set the inputs of ``name``, advance it from ``t`` by ``dt``; its outputs."""
+        runner = self.runners[name]
+        runner.write(self._inputs[name], inputs)
+        runner.do_step(t, dt)
+        return _finite(runner.read(self._outputs[name]), self._outputs[name].names, name, t + dt)
+
+    def initialize(self, stop_time: float) -> None:
+        """Start the instances in system order (MODEL.md section 8): each leaves
+        Initialization Mode with the outputs of those started before it as inputs
+        (the bridge under the vehicle's initial load); then the remaining inputs."""
+        order = {instance.name: k for k, instance in enumerate(self.system)}
+        for instance in self.system:
+            runner = self.runners[instance.name]
+            runner.setup(0.0, stop_time)
+            runner.set_parameters(instance.parameters)
+            runner.enter_initialization()
+            self._pass([c for c in self.system.inputs(instance.name)
+                        if order[c.source] < order[instance.name]])
+            runner.exit_initialization()
+        self._pass([c for c in self.system.connections if order[c.source] > order[c.target]])
+
+    def _pass(self, connections) -> None:
+        """Copy each connection's output to its input (one read, one write per instance)."""
+        targets: dict[str, list] = {}
+        for c in connections:
+            targets.setdefault(c.target, []).append(c)
+        for target, into in targets.items():
+            values = [self.runners[c.source].read(self.runners[c.source].signals([c.output]))[0]
+                      for c in into]
+            self.runners[target].write(self.runners[target].signals([c.input for c in into]),
+                                       values)
+
+    def save(self):
+        return [self.runners[i.name].get_state() for i in self.system]
+
+    def restore(self, states) -> None:
+        for instance, state in zip(self.system, states, strict=True):
+            self.runners[instance.name].set_state(state)
+
+    def free(self, states) -> None:
+        for instance, state in zip(self.system, states, strict=True):
+            self.runners[instance.name].free_state(state)
+
+
+__all__ = ["Coupled", "CouplingError"]

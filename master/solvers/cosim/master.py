@@ -1,0 +1,188 @@
+"""Co-simulation master: the FMU instances of the coupled system through fmpy
+(MODEL.md section 8).
+
+Each communication step is the fixed point of the coupling data. The implicit
+loop reads as the algorithm: checkpoint the FMUs, predict the coupling data,
+then repeat {advance the FMUs, exchange, test convergence, restore} until the
+interface residual is below the tolerance; a converged step solves exactly the
+monolithic Newmark equations. Explicit coupling advances once with the data
+held from the previous step.
+
+The master knows FMI, the CONTRACT.md variable names and coupling; it does not
+import the FMUs' physics. The system it runs is data (:mod:`cbv_cosim.system`).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from cbv_cosim.errors import InputError
+from cbv_cosim.fmu_build.cache import ensure_fmus
+from cbv_cosim.results import Results
+from cbv_cosim.scenario import Scenario
+from cbv_cosim.solvers.cosim.accelerations import make_acceleration
+from cbv_cosim.solvers.cosim.coupled import Coupled, CouplingError
+from cbv_cosim.solvers.cosim.fmu_runner import FMICallException, FMUError, FmuRunner
+from cbv_cosim.solvers.cosim.schemes import make_scheme
+from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
+from cbv_cosim.system import BRIDGE_MODEL, VEHICLE_MODEL, System, coupled_system
+from cbv_cosim.vehicle_tire.road import RoadProfile, write_road_csv
+
+# Recorded outputs of each model and the result columns they become (CONTRACT.md).
+RECORD = {
+    VEHICLE_MODEL: {
+        "contact.x": "x", "u_v": "u_v", "v_v": "v_v", "a_v": "a_v", "u_t": "u_t",
+        "v_t": "v_t", "a_t": "a_t", "tire.Fz": "Fz", "contact.Fx": "Fx", "contact.My": "My",
+        "contact.stiffness": "contact_stiffness", "contact.Fz": "Fz_bridge",
+    },
+    BRIDGE_MODEL: {"sensor.w": "w_mid", "sensor.v": "v_mid", "sensor.a": "a_mid",
+                   "contact[1].w": "w_contact"},
+}
+RECORD_INTEGERS = {VEHICLE_MODEL: {"contact.n_active": "n_active"}, BRIDGE_MODEL: {}}
+
+
+class CosimStepper(Stepper):
+    """One communication step of the coupled FMUs, explicit or implicit."""
+
+    iterations = "iterations"
+
+    def __init__(self, scenario: Scenario, coupled: Coupled):
+        cfg = scenario.coupling
+        self.s, self.c, self.cfg = scenario, coupled, cfg
+        self.implicit = cfg.method == "implicit"
+        self.dt = scenario.simulation.dt
+        self.scheme = make_scheme(cfg.scheme, cfg.order)
+        self.accel = make_acceleration(cfg.acceleration)
+        self.max_iter = cfg.max_iterations if self.implicit else 1
+        self.unconverged = 0
+        self.residual = self.residual_max = 0.0
+        self.k = 0
+        # Columns: "t", then per instance its Real records, then its Integer records.
+        self._reads = []
+        columns = ["t"]
+        for instance in coupled.system:
+            runner = coupled.runners[instance.name]
+            reals, integers = RECORD[instance.model], RECORD_INTEGERS[instance.model]
+            self._reads.append((runner, runner.signals(list(reals)),
+                                runner.integer_signals(list(integers)) if integers else None))
+            columns += [*reals.values(), *integers.values()]
+        self.columns = (*columns, "iterations", "residual")
+
+    def initialize(self) -> None:
+        self.c.initialize(self.s.stop_time)
+        self.x_prev = self.x_now = self.scheme.initial(self.c)
+        self.scale = np.maximum(np.abs(self.x_now), np.finfo(float).tiny)
+
+    def step(self, n: int) -> int:
+        c, dt, accel, implicit = self.c, self.dt, self.accel, self.implicit
+        t = n * dt
+        try:
+            checkpoint = c.save() if implicit else None
+            accel.start_step()
+            # Predictor: linear extrapolation of the accepted coupling data.
+            x = 2.0 * self.x_now - self.x_prev if implicit and n > 0 else self.x_now.copy()
+            residual = np.inf
+            for k in range(1, self.max_iter + 1):  # noqa: B007 (read after the loop)
+                if k > 1:
+                    c.restore(checkpoint)
+                x_tilde = self.scheme.evaluate(c, t, dt, x)
+                if not implicit:
+                    break
+                np.maximum(self.scale, np.abs(x_tilde), out=self.scale)
+                residual = float(np.max(np.abs(x_tilde - x) / self.scale))
+                if residual <= self.cfg.tolerance:
+                    break
+                x = accel.next_iterate(x, x_tilde, self.scale)
+            else:
+                self._unconverged(t + dt, residual)
+            accel.end_step()
+            if checkpoint is not None:
+                c.free(checkpoint)
+        except FMICallException as exc:  # a call the runner does not wrap (reads, writes)
+            raise CouplingError(f"FMU call failed at t = {t + dt:.9g} s: {exc}", t + dt) from None
+        self.x_prev, self.x_now = self.x_now, x_tilde
+        self.k, self.residual = k, residual if implicit else 0.0
+        self.residual_max = max(self.residual_max, self.residual)
+        return k
+
+    def _unconverged(self, t: float, residual: float) -> None:
+        cfg = self.cfg
+        if not cfg.accept_unconverged:
+            raise CouplingError(
+                f"coupling did not converge at t = {t:.9g} s: relative interface residual "
+                f"{residual:.3g} > tolerance {cfg.tolerance:g} after {cfg.max_iterations} "
+                "iterations", t)
+        self.unconverged += 1
+
+    def record(self, n: int, row: np.ndarray) -> None:
+        row[0] = n * self.dt
+        j = 1
+        for runner, reals, integers in self._reads:
+            row[j:j + reals.n] = runner.read(reals)
+            j += reals.n
+            if integers is not None:
+                row[j:j + integers.n] = runner.read_integers(integers)
+                j += integers.n
+        row[j], row[j + 1] = self.k, self.residual
+
+    def statistics(self, iterations: np.ndarray) -> dict:
+        cfg, implicit = self.cfg, self.implicit
+        if self.unconverged:
+            warnings.warn(f"{self.unconverged} communication steps accepted without "
+                          "convergence", stacklevel=4)
+        return {
+            "method": cfg.method,
+            "scheme": cfg.scheme,
+            "acceleration": cfg.acceleration if implicit else "none",
+            "tolerance": cfg.tolerance if implicit else None,
+            **iteration_figures(iterations),
+            "residual_max": self.residual_max,
+            "unconverged_steps": self.unconverged,
+        }
+
+
+def solve_cosim(
+    scenario: Scenario,
+    road: RoadProfile | None,
+    progress: Progress | None = None,
+    fmu_dir: str | Path | None = None,
+) -> Results:
+    """Run a scenario through its FMUs with the scenario's coupling settings."""
+    if fmu_dir is None:
+        fmu_dir = ensure_fmus(None)
+    else:
+        # FMUs the caller chose are used as they are, never rebuilt over.
+        fmu_dir = Path(fmu_dir)
+    with tempfile.TemporaryDirectory(prefix="cbv-run-") as work:
+        road_file = ""
+        if road is not None and scenario.road.type != "flat":
+            road_file = str(Path(work) / "road.csv")
+            write_road_csv(road_file, road.x, road.z)
+        system = coupled_system(scenario, road_file)
+        runners: dict[str, FmuRunner] = {}
+        try:
+            for instance in system:
+                runners[instance.name] = FmuRunner(_fmu(fmu_dir, instance.model), instance.name,
+                                                   Path(work) / instance.name)
+            stepper = CosimStepper(scenario, Coupled(system, runners))
+            results = integrate(stepper, scenario, progress)
+        finally:
+            for runner in runners.values():
+                runner.close()
+    if road is not None:
+        results.road_x, results.road_z = road.x, road.z
+    return results
+
+
+def _fmu(fmu_dir: Path, model: str) -> Path:
+    path = fmu_dir / f"{model}.fmu"
+    if not path.is_file():
+        raise InputError(f"{path} not found: build the FMUs first (cbv build)")
+    return path
+
+
+__all__ = ["CosimStepper", "CouplingError", "FMUError", "RECORD", "System", "solve_cosim"]

@@ -1,0 +1,1 @@
+"""``cbv sweep``: parameter sweeps over scenario keys and road seeds on Dask."""

@@ -1,0 +1,129 @@
+"""The coupled system as data: FMU instances, their parameters, their connections.
+
+One :class:`System` is built from a scenario by :func:`coupled_system`; the
+co-simulation master runs it, the SSP and OSP writers write it, and the
+monolithic solver takes its physics parameters from it, so nothing else spells
+out a connection or a parameter name. ``PARAMETERS`` is the one mapping between
+scenario keys and FMU parameter names (CONTRACT.md).
+
+Connections are MODEL.md section 8, per contact point: the vehicle's
+``contact.x``, ``.v``, ``.Fz``, ``.My`` to the bridge's ``contact[k].*``, and the
+bridge's ``contact[k].w``, ``.slope``, ``.w_rate``, ``.slope_rate`` back. A system
+of several vehicles is the same data with more instances, each on a contact
+point of its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from operator import attrgetter
+
+from cbv_cosim.scenario import Scenario
+
+VEHICLE_MODEL = "VehicleTire"
+BRIDGE_MODEL = "Bridge"
+
+# FMU parameter -> the Scenario attribute it takes its value from, per model. The
+# one place where a scenario key and an FMU variable are paired (names differ where
+# the FMU's are CONTRACT.md's: tire.radius is tire_radius, bridge.modes n_modes).
+PARAMETERS: dict[str, dict[str, str]] = {
+    VEHICLE_MODEL: {
+        "m_v": "vehicle.m_v", "m_t": "vehicle.m_t", "k_s": "vehicle.k_s", "c_s": "vehicle.c_s",
+        "g": "vehicle.g", "k_t": "tire.k_t", "c_t": "tire.c_t", "speed": "vehicle.speed",
+        "x_start": "vehicle.x_start", "tire_model": "tire.model", "n_springs": "tire.n_springs",
+        "footprint_length": "tire.footprint_length", "tire_radius": "tire.radius",
+        "spring_exponent": "tire.exponent", "road_file": "",  # the run's own road file
+        "initial_state": "vehicle.initial_state", "bridge_length": "bridge.length",
+    },
+    BRIDGE_MODEL: {
+        "length": "bridge.length", "E": "bridge.E", "I": "bridge.I", "A": "bridge.A",
+        "rho": "bridge.rho", "n_modes": "bridge.modes", "damping_ratio": "bridge.damping_ratio",
+        "sensor.x": "bridge.sensor",  # the sensor's position: midspan when not given
+    },
+}
+
+# The variables of one contact point, vehicle side and bridge side (MODEL.md section 8).
+CONTACT_LOAD = ("x", "v", "Fz", "My")  # vehicle -> bridge
+CONTACT_KINEMATICS = ("w", "slope", "w_rate", "slope_rate")  # bridge -> vehicle
+
+
+@dataclass(frozen=True)
+class Instance:
+    """One FMU instance: its name in the system, its model and its parameter values."""
+
+    name: str
+    model: str  # model identifier: the FMU is <model>.fmu
+    parameters: dict[str, object]
+
+
+@dataclass(frozen=True)
+class Connection:
+    """An output of one instance feeding an input of another."""
+
+    source: str  # instance
+    output: str  # variable
+    target: str
+    input: str
+
+
+@dataclass(frozen=True)
+class System:
+    instances: tuple[Instance, ...]
+    connections: tuple[Connection, ...]
+
+    def instance(self, name: str) -> Instance:
+        for instance in self.instances:
+            if instance.name == name:
+                return instance
+        raise KeyError(f"no instance {name!r} in the system")
+
+    def inputs(self, name: str) -> tuple[Connection, ...]:
+        """The connections into instance ``name``, in system order."""
+        return tuple(c for c in self.connections if c.target == name)
+
+    def outputs(self, name: str) -> tuple[Connection, ...]:
+        """The connections out of instance ``name``, in system order."""
+        return tuple(c for c in self.connections if c.source == name)
+
+    def parameters(self) -> dict[str, dict[str, object]]:
+        """``{instance: {parameter: value}}``."""
+        return {i.name: dict(i.parameters) for i in self.instances}
+
+    def __iter__(self) -> Iterator[Instance]:
+        return iter(self.instances)
+
+
+def model_parameters(model: str, scenario: Scenario, **given: object) -> dict[str, object]:
+    """The parameter values of ``model`` in ``scenario`` (``given``: those that are not
+    scenario keys, such as the vehicle's ``road_file``)."""
+    values = {}
+    for name, attribute in PARAMETERS[model].items():
+        values[name] = given[name] if not attribute else attrgetter(attribute)(scenario)
+    return values
+
+
+def contact_connections(vehicle: str, bridge: str, point: int) -> tuple[Connection, ...]:
+    """The eight connections of a vehicle on contact point ``point`` of a bridge."""
+    return (
+        *(Connection(vehicle, f"contact.{n}", bridge, f"contact[{point}].{n}")
+          for n in CONTACT_LOAD),
+        *(Connection(bridge, f"contact[{point}].{n}", vehicle, f"contact.{n}")
+          for n in CONTACT_KINEMATICS),
+    )
+
+
+def coupled_system(scenario: Scenario, road_file: str = "") -> System:
+    """The system of a scenario: the vehicle (initialized first, MODEL.md section 8)
+    and the bridge, the vehicle on contact point 1."""
+    vehicle = Instance("vehicle", VEHICLE_MODEL,
+                       model_parameters(VEHICLE_MODEL, scenario, road_file=road_file))
+    bridge = Instance("bridge", BRIDGE_MODEL, model_parameters(BRIDGE_MODEL, scenario))
+    return System((vehicle, bridge), contact_connections("vehicle", "bridge", 1))
+
+
+__all__ = [
+    "BRIDGE_MODEL", "CONTACT_KINEMATICS", "CONTACT_LOAD", "Connection", "Instance",
+    "PARAMETERS", "System", "VEHICLE_MODEL", "contact_connections", "coupled_system",
+    "model_parameters",
+]
