@@ -15,6 +15,9 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from cbv_cosim import budget
 from cbv_cosim.results import Results
 from cbv_cosim.results.files import write_results
 from cbv_cosim.roughness import road_for_scenario
@@ -66,13 +69,17 @@ def run(
     ``fmu_dir`` holds prebuilt FMUs for co-simulation (default: built as needed).
     """
     scenario = as_scenario(scenario)
+    budget.check(scenario)  # a run that cannot fit in memory is refused before it starts
     solve, uses_fmus = solver_for(scenario.coupling.method)
     road = build_road(scenario)
     kwargs: dict[str, Any] = {"progress": progress}
     if uses_fmus:
         kwargs["fmu_dir"] = fmu_dir
     start = time.perf_counter()
-    results = solve(scenario, road, **kwargs)
+    # Overflow or NaN inside a step is caught as a non-finite state or output, an
+    # error naming the time (both solvers check every step): no raw numpy warning.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        results = solve(scenario, road, **kwargs)
     elapsed = time.perf_counter() - start
     if results.road_x is None and road is not None:
         results.road_x, results.road_z = road.x, road.z

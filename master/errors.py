@@ -41,6 +41,15 @@ class RunError(RuntimeError):
         self.time = time
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM stopped a run between two steps; ``time`` is the simulated
+    time reached. A KeyboardInterrupt, so that ``except Exception`` lets it pass."""
+
+    def __init__(self, time: float | None = None):
+        super().__init__("interrupted" if time is None else f"interrupted at t = {time:.6g} s")
+        self.time = time
+
+
 # Errors whose message is written for the user as it is; anything else is shown
 # with its class name, which is then the most useful single word.
 INPUT_ERRORS: tuple[type[BaseException], ...] = (ModelError,)  # InputError among them
@@ -62,4 +71,5 @@ def describe(exc: BaseException) -> tuple[str, int]:
     return (f"{type(exc).__name__}: {text}" if text else type(exc).__name__), EXIT_FAILED
 
 
-__all__ = ["EXIT_FAILED", "EXIT_INPUT", "InputError", "RunError", "describe", "one_line"]
+__all__ = ["EXIT_FAILED", "EXIT_INPUT", "InputError", "Interrupted", "RunError", "describe",
+           "one_line"]

@@ -142,6 +142,7 @@ _KEY_OF_FIELD = {(s, f): k for (s, k), f in _FIELD_OF_KEY.items()}
 ROAD_TYPES = ("iso8608", "filtered_noise", "file", "flat")
 ROAD_CLASSES = tuple("ABCDEFGH")
 COUPLING_METHODS = ("implicit", "explicit", "monolithic")
+MAX_STEPS = 1e12  # a step count beyond any machine's time; the run budget checks the rest
 
 
 def _number(*, nullable: bool = False, **bounds: float) -> dict:
@@ -343,6 +344,12 @@ def _check_consistency(s: Scenario) -> None:
             f"vehicle.x_start = {v.x_start:g} must be < bridge.length = {b.length:g} "
             "unless simulation.stop_time is set", "vehicle.x_start",
         )
+    steps = s.stop_time / sim.dt
+    if not math.isfinite(steps) or steps > MAX_STEPS:
+        raise ScenarioError(
+            f"simulation.dt = {sim.dt:g} gives {steps:.3g} steps over the run of "
+            f"{s.stop_time:g} s, more than any run can take ({MAX_STEPS:.0e})", "simulation.dt",
+        )
     if sim.dt > s.stop_time:
         raise ScenarioError(
             f"simulation.dt = {sim.dt:g} must be <= the run length {s.stop_time:g} s",
@@ -426,6 +433,10 @@ def _read_toml(path: Path, what: str = "scenario",
             return tomllib.load(fh)
     except FileNotFoundError:
         raise error(f"{what} file {str(path)!r} not found") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{what} file {str(path)!r}: not UTF-8 text (byte "
+                    f"{exc.object[exc.start]:#04x} at position {exc.start}); TOML files are "
+                    "UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{path}: not valid TOML: {exc}") from None
     except OSError as exc:

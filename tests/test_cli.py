@@ -270,21 +270,25 @@ def test_failure_keeps_an_earlier_run_intact(tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 
-def test_move_failure_takes_moved_files_out(tmp_path, monkeypatch):
+def test_a_failed_switch_puts_the_earlier_run_back(tmp_path, monkeypatch):
     results = fake_results(load_scenario(None, ["simulation.stop_time=0.2"]))
-    real_replace = output.os.replace
-    moved = []
+    out = tmp_path / "out"
+    output.write_results(results, out, plots=False)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    real_rename = output.os.rename
+    calls = []
 
-    def flaky_replace(src, dst):
-        if len(moved) == 2:
+    def flaky_rename(src, dst):
+        calls.append(dst)
+        if len(calls) == 2:  # the new folder into place
             raise OSError(5, "Input/output error")
-        moved.append(dst)
-        real_replace(src, dst)
+        real_rename(src, dst)
 
-    monkeypatch.setattr(output.os, "replace", flaky_replace)
+    monkeypatch.setattr(output.os, "rename", flaky_rename)
     with pytest.raises(OSError):
-        output.write_results(results, tmp_path / "out", plots=False)
-    assert list((tmp_path / "out").iterdir()) == []
+        output.write_results(fake_results(load_scenario(None, ["vehicle.speed=7"])), out,
+                             plots=False)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
 
 

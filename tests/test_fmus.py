@@ -13,6 +13,8 @@ from fmpy.fmi2 import (
     defaultCallbacks,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2String,
+    fmi2ValueReference,
 )
 from fmpy.validation import validate_fmu
 
@@ -424,16 +426,21 @@ def test_two_instances_in_one_process_are_independent(unzipped, rough_road, name
 
 
 # -- errors: a status and a message, the host survives, the FMU refuses to go on ----------
-def assert_refuses(fmu: Instance, *fragments: str) -> None:
+def assert_refuses(fmu: Instance, *fragments: str, call=None) -> None:
+    """``call`` (default: a doStep) fails with an error status and logs ``fragments``;
+    from then on the instance refuses to step, with a logged message, every time."""
     with pytest.raises(FMICallException) as info:
-        fmu.step()
+        (call or fmu.step)()
     assert info.value.status >= 2
     for fragment in fragments:
         assert fragment in fmu.log(), fmu.log()
-    n = len(fmu.messages)
-    with pytest.raises(FMICallException):
-        fmu.step()
-    assert "refusing doStep" in "\n".join(text for _, text in fmu.messages[n:])
+    for _ in range(2):
+        n = len(fmu.messages)
+        with pytest.raises(FMICallException) as info:
+            fmu.step()
+        assert info.value.status == 3  # fmi2Error, never OK from a failed instance
+        assert "refused: the instance failed earlier" in "\n".join(
+            text for _, text in fmu.messages[n:])
     fmu.close()
 
 
@@ -470,10 +477,10 @@ BRIDGE_BAD = [
                          [("VehicleTire", p, m) for p, m in VEHICLE_BAD]
                          + [("Bridge", p, m) for p, m in BRIDGE_BAD])
 def test_parameter_out_of_range_is_an_error(unzipped, name, parameters, message):
-    fmu = Instance(unzipped[name], name).start(parameters)  # exitInitializationMode: OK
-    assert any(status == 3 for status, _ in fmu.messages)  # ... but logged as an error
-    assert np.all(np.isnan(fmu.real(["contact.x" if name == "VehicleTire" else "sensor.w"])))
-    assert_refuses(fmu, message, "exitInitializationMode")
+    fmu = Instance(unzipped[name], name)
+    assert_refuses(fmu, message, "exitInitializationMode",
+                   call=lambda: fmu.start(parameters))  # an error status where it is found
+    assert any(status == 3 for status, _ in fmu.messages)
 
 
 ROAD_FILES = [
@@ -492,9 +499,9 @@ def test_bad_road_file_is_an_error_naming_file_and_problem(unzipped, tmp_path, t
     path = tmp_path / "road.csv"
     if text is not None:
         path.write_text(text)
-    fmu = Instance(unzipped["VehicleTire"], "VehicleTire").start(
-        {"road_file": str(path), "tire_model": "NMST", "n_springs": 5}, stop_time=1.0)
-    assert_refuses(fmu, str(path), message)
+    fmu = Instance(unzipped["VehicleTire"], "VehicleTire")
+    assert_refuses(fmu, str(path), message, call=lambda: fmu.start(
+        {"road_file": str(path), "tire_model": "NMST", "n_springs": 5}, stop_time=1.0))
 
 
 def test_road_ending_early_without_stop_time_is_an_error_at_that_step(unzipped, tmp_path):
@@ -513,9 +520,8 @@ def test_road_ending_early_without_stop_time_is_an_error_at_that_step(unzipped, 
 def test_fixed_parameter_after_initialization_and_wrong_time_are_errors(unzipped):
     fmu = Instance(unzipped["Bridge"], "Bridge").start()
     fmu.step()
-    fmu.set({"length": 30.0})
-    assert "parameter length is fixed after initialization" in fmu.log()
-    assert_refuses(fmu)
+    assert_refuses(fmu, "parameter length is fixed after initialization",
+                   call=lambda: fmu.set({"length": 30.0}))
     fmu = Instance(unzipped["Bridge"], "Bridge").start()
     fmu.step()
     fmu.t = 0.5
@@ -528,12 +534,12 @@ def test_fixed_parameter_after_initialization_and_wrong_time_are_errors(unzipped
 
 
 def test_simulate_fmu_stops_at_a_bad_parameter(fmu_dir):
-    """fmpy reads a refused step as the FMU ending the run: no rows after it."""
+    """fmpy stops at the call that reports the error: exitInitializationMode."""
     messages = []
-    result = simulate_fmu(str(fmu_dir / "VehicleTire.fmu"), stop_time=0.1, output_interval=DT,
-                          start_values={"m_v": -1.0}, debug_logging=True,
-                          logger=lambda *a: messages.append(a[4].decode()))
-    assert result["time"][-1] == 0.0
+    with pytest.raises(FMICallException, match="fmi2ExitInitializationMode"):
+        simulate_fmu(str(fmu_dir / "VehicleTire.fmu"), stop_time=0.1, output_interval=DT,
+                     start_values={"m_v": -1.0}, debug_logging=True,
+                     logger=lambda *a: messages.append(a[4].decode()))
     assert any("m_v must be > 0" in m for m in messages)
 
 
@@ -599,3 +605,41 @@ def test_vehicle_reference_result(fmu_dir):
 def test_bridge_reference_result(fmu_dir):
     _compare_reference(bridge_reference(fmu_dir / "Bridge.fmu"),
                        package_dir("bridge") / "Bridge_ref.csv", BRIDGE["every"])
+
+
+def test_a_string_that_is_not_utf8_is_refused_every_time(unzipped):
+    fmu = Instance(unzipped["VehicleTire"], "VehicleTire")
+    fmu.fmu.setupExperiment(startTime=0.0)
+    vr = (fmi2ValueReference * 1)(fmu.vars["tire_model"].valueReference)
+    bad = (fmi2String * 1)(b"\xff\xfe\xfa")
+    for _ in range(3):
+        n = len(fmu.messages)
+        with pytest.raises(FMICallException) as info:
+            fmu.fmu.fmi2SetString(fmu.fmu.component, vr, 1, bad)
+        assert info.value.status == 3  # fmi2Error: never fatal, never OK
+        assert "not UTF-8 text (byte 0xff at position 0)" in fmu.messages[n][1]
+    # Nothing was set: the instance initializes and steps with the start value.
+    fmu.set({"road_file": ""})
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    fmu.step()
+    assert fmu.fmu.getString([fmu.vars["tire_model"].valueReference]) == [b"RNMST"]
+    fmu.close()
+
+
+def test_a_failed_instance_answers_error_to_every_call_that_would_go_on(unzipped):
+    fmu = Instance(unzipped["Bridge"], "Bridge")
+    with pytest.raises(FMICallException):
+        fmu.start({"E": -1.0})
+    for call in (fmu.fmu.exitInitializationMode, lambda: fmu.fmu.setReal([0], [26.0]),
+                 lambda: fmu.fmu.doStep(0.0, DT)):
+        n = len(fmu.messages)
+        with pytest.raises(FMICallException) as info:
+            call()
+        assert info.value.status == 3
+        assert "refused: the instance failed earlier (Bridge: exitInitializationMode" in \
+            fmu.messages[n][1]
+    fmu.fmu.reset()  # and reset brings it back
+    fmu.start()
+    fmu.step()
+    fmu.close()

@@ -38,6 +38,7 @@ Serialized states are JSON plus raw array bytes: no pickle, nothing executed.
 
 from __future__ import annotations
 
+import _thread
 import json
 import math
 import os
@@ -350,6 +351,18 @@ class CosimSlave(Fmi2Slave):
                 math.nan if v.type == "Real" else 0 for v in self._table[self._output_slice]
             ]
             self._fail(f"exitInitializationMode at t = {self._start_time:.9g} s: {exc}")
+        except KeyboardInterrupt:
+            self._interrupted("exitInitializationMode")
+
+    def _interrupted(self, where: str) -> bool:
+        """Ctrl-C landed in this FMU's code (a Python host that does not defer it):
+        the call stopped half-way, so the instance fails, and the interrupt goes back
+        to the host, which would otherwise lose it (pythonfmu makes an exception that
+        leaves the FMU fmi2Fatal and frees the instance)."""
+        self._fail(f"{where}: interrupted (KeyboardInterrupt); the state is undefined, "
+                   "restore a saved state or reset the instance")
+        _thread.interrupt_main()  # the last statement: the host raises it, not this code
+        return False
 
     def _ensure_built(self) -> None:
         """Build the physics unless it is built for these parameters and times already."""
@@ -402,6 +415,8 @@ class CosimSlave(Fmi2Slave):
         except Exception as exc:  # noqa: BLE001
             self._fail(f"doStep from t = {current_time:.9g} s by {step_size:.9g} s: {exc}")
             return False
+        except KeyboardInterrupt:
+            return self._interrupted(f"doStep from t = {current_time:.9g} s")
 
     def terminate(self):
         pass

@@ -44,6 +44,8 @@ typedef unsigned int fmi2ValueReference;
 typedef double fmi2Real;
 typedef int fmi2Integer;
 typedef int fmi2Boolean;
+#define fmi2True 1
+#define fmi2False 0
 typedef char fmi2Char;
 typedef const fmi2Char* fmi2String;
 typedef char fmi2Byte;
@@ -84,63 +86,63 @@ static struct {
 /* --- pythonfmu's runtime, whose functions this file forwards to ----------------------- */
 #define FMI_FUNCTIONS(X)                                                                 \
     X(fmi2Status, fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean on, size_t n,        \
-      const fmi2String categories[]), (c, on, n, categories))                            \
+      const fmi2String categories[]), (c, on, n, categories), S)                            \
     X(fmi2Status, fmi2SetupExperiment, (fmi2Component c, fmi2Boolean toleranceDefined,   \
       fmi2Real tolerance, fmi2Real startTime, fmi2Boolean stopTimeDefined,               \
       fmi2Real stopTime), (c, toleranceDefined, tolerance, startTime, stopTimeDefined,   \
-      stopTime))                                                                         \
-    X(fmi2Status, fmi2EnterInitializationMode, (fmi2Component c), (c))                   \
-    X(fmi2Status, fmi2ExitInitializationMode, (fmi2Component c), (c))                    \
-    X(fmi2Status, fmi2Terminate, (fmi2Component c), (c))                                 \
-    X(fmi2Status, fmi2Reset, (fmi2Component c), (c))                                     \
+      stopTime), G)                                                                         \
+    X(fmi2Status, fmi2EnterInitializationMode, (fmi2Component c), (c), G)                   \
+    X(fmi2Status, fmi2ExitInitializationMode, (fmi2Component c), (c), G)                    \
+    X(fmi2Status, fmi2Terminate, (fmi2Component c), (c), P)                                 \
+    X(fmi2Status, fmi2Reset, (fmi2Component c), (c), S)                                     \
     X(fmi2Status, fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[],         \
-      size_t n, fmi2Real value[]), (c, vr, n, value))                                    \
+      size_t n, fmi2Real value[]), (c, vr, n, value), P)                                    \
     X(fmi2Status, fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[],      \
-      size_t n, fmi2Integer value[]), (c, vr, n, value))                                 \
+      size_t n, fmi2Integer value[]), (c, vr, n, value), P)                                 \
     X(fmi2Status, fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[],      \
-      size_t n, fmi2Boolean value[]), (c, vr, n, value))                                 \
+      size_t n, fmi2Boolean value[]), (c, vr, n, value), P)                                 \
     X(fmi2Status, fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[],       \
-      size_t n, fmi2String value[]), (c, vr, n, value))                                  \
+      size_t n, fmi2String value[]), (c, vr, n, value), P)                                  \
     X(fmi2Status, fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[],         \
-      size_t n, const fmi2Real value[]), (c, vr, n, value))                              \
+      size_t n, const fmi2Real value[]), (c, vr, n, value), G)                              \
     X(fmi2Status, fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[],      \
-      size_t n, const fmi2Integer value[]), (c, vr, n, value))                           \
+      size_t n, const fmi2Integer value[]), (c, vr, n, value), G)                           \
     X(fmi2Status, fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[],      \
-      size_t n, const fmi2Boolean value[]), (c, vr, n, value))                           \
+      size_t n, const fmi2Boolean value[]), (c, vr, n, value), G)                           \
     X(fmi2Status, fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[],       \
-      size_t n, const fmi2String value[]), (c, vr, n, value))                            \
-    X(fmi2Status, fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate* s), (c, s))          \
-    X(fmi2Status, fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s))           \
-    X(fmi2Status, fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate* s), (c, s))         \
+      size_t n, const fmi2String value[]), (c, vr, n, value), S)                            \
+    X(fmi2Status, fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate* s), (c, s), P)          \
+    X(fmi2Status, fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s), S)           \
+    X(fmi2Status, fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate* s), (c, s), P)         \
     X(fmi2Status, fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s,          \
-      size_t* size), (c, s, size))                                                       \
+      size_t* size), (c, s, size), P)                                                       \
     X(fmi2Status, fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s,               \
-      fmi2Byte bytes[], size_t size), (c, s, bytes, size))                               \
+      fmi2Byte bytes[], size_t size), (c, s, bytes, size), P)                               \
     X(fmi2Status, fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte bytes[],     \
-      size_t size, fmi2FMUstate* s), (c, bytes, size, s))                                \
+      size_t size, fmi2FMUstate* s), (c, bytes, size, s), P)                                \
     X(fmi2Status, fmi2GetDirectionalDerivative, (fmi2Component c,                        \
       const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,  \
-      const fmi2Real dv[], fmi2Real dz[]), (c, u, nu, z, nz, dv, dz))                    \
+      const fmi2Real dv[], fmi2Real dz[]), (c, u, nu, z, nz, dv, dz), P)                    \
     X(fmi2Status, fmi2SetRealInputDerivatives, (fmi2Component c,                         \
       const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],                \
-      const fmi2Real value[]), (c, vr, n, order, value))                                 \
+      const fmi2Real value[]), (c, vr, n, order, value), G)                                 \
     X(fmi2Status, fmi2GetRealOutputDerivatives, (fmi2Component c,                        \
       const fmi2ValueReference vr[], size_t n, const fmi2Integer order[],                \
-      fmi2Real value[]), (c, vr, n, order, value))                                       \
+      fmi2Real value[]), (c, vr, n, order, value), P)                                       \
     X(fmi2Status, fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h,                  \
       fmi2Boolean noSetFMUStatePriorToCurrentPoint), (c, t, h,                           \
-      noSetFMUStatePriorToCurrentPoint))                                                 \
-    X(fmi2Status, fmi2CancelStep, (fmi2Component c), (c))                                \
+      noSetFMUStatePriorToCurrentPoint), G)                                                 \
+    X(fmi2Status, fmi2CancelStep, (fmi2Component c), (c), G)                                \
     X(fmi2Status, fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s,               \
-      fmi2Status* value), (c, s, value))                                                 \
+      fmi2Status* value), (c, s, value), P)                                                 \
     X(fmi2Status, fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s,           \
-      fmi2Real* value), (c, s, value))                                                   \
+      fmi2Real* value), (c, s, value), P)                                                   \
     X(fmi2Status, fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s,        \
-      fmi2Integer* value), (c, s, value))                                                \
+      fmi2Integer* value), (c, s, value), P)                                                \
     X(fmi2Status, fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s,        \
-      fmi2Boolean* value), (c, s, value))                                                \
+      fmi2Boolean* value), (c, s, value), P)                                                \
     X(fmi2Status, fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s,         \
-      fmi2String* value), (c, s, value))
+      fmi2String* value), (c, s, value), P)
 
 typedef void (*free_fn)(fmi2Component);
 typedef fmi2Component (*instantiate_fn)(fmi2String, fmi2Type, fmi2String, fmi2String,
@@ -149,7 +151,7 @@ typedef fmi2Component (*instantiate_fn)(fmi2String, fmi2Type, fmi2String, fmi2St
 static struct {
     instantiate_fn fmi2Instantiate;
     free_fn fmi2FreeInstance;
-#define DECLARE(ret, name, params, args) ret(*name) params;
+#define DECLARE(ret, name, params, args, kind) ret(*name) params;
     FMI_FUNCTIONS(DECLARE)
 #undef DECLARE
 } runtime;
@@ -260,7 +262,7 @@ static int load_runtime(void)
     }
     runtime.fmi2Instantiate = (instantiate_fn)dlsym(handle, "fmi2Instantiate");
     runtime.fmi2FreeInstance = (free_fn)dlsym(handle, "fmi2FreeInstance");
-#define LOOKUP(ret, name, params, args) runtime.name = (__typeof__(runtime.name))dlsym(handle, #name);
+#define LOOKUP(ret, name, params, args, kind) runtime.name = (__typeof__(runtime.name))dlsym(handle, #name);
     FMI_FUNCTIONS(LOOKUP)
 #undef LOOKUP
     if (!runtime.fmi2Instantiate || !runtime.fmi2DoStep || !runtime.fmi2FreeInstance) {
@@ -368,14 +370,124 @@ static void uri_to_path(const char* uri, char* out, size_t size)
     while (end > 1 && out[end - 1] == '/') out[--end] = '\0';
 }
 
+/* The host's logger formats the message printf-style (FMI 2.0), but Python hosts
+ * (fmpy) take the format string as the text and cannot read varargs: the text itself
+ * is the format, with each '%' doubled so that a formatting host prints it. */
+static void escape_percent(const char* text, char* out, size_t size)
+{
+    size_t n = 0;
+    for (const char* p = text ? text : ""; *p && n + 2 < size; ++p) {
+        if (*p == '%') out[n++] = '%';
+        out[n++] = *p;
+    }
+    out[n] = '\0';
+}
+
 static void log_error(const fmi2CallbackFunctions* functions, fmi2String instance,
                       const char* message)
 {
+    char escaped[4096];
+    escape_percent(message, escaped, sizeof escaped);
     if (functions && functions->logger)
         functions->logger(functions->componentEnvironment, instance ? instance : CBV_MODEL,
-                          fmi2Error, "logStatusError", "%s", message);
+                          fmi2Error, "logStatusError", escaped);
     else
         fprintf(stderr, "%s\n", message);
+}
+
+/* --- instances ------------------------------------------------------------------------
+ * The host holds an Instance; the runtime's component is inside. Between the two this
+ * layer keeps FMI's status rules, which pythonfmu's Python side cannot: its callbacks
+ * can only answer fmi2OK (or fmi2Discard from doStep), and an exception that escapes
+ * them is fmi2Fatal and frees the Python object the runtime still points at.
+ *
+ * - The runtime always logs (loggingOn true) into relay(): a message the FMU logs with
+ *   status fmi2Error marks the instance failed and makes the call return fmi2Error;
+ *   messages reach the host's logger when it turned logging on, errors always.
+ * - A failed instance refuses every call that would compute or change it, with a
+ *   logged message and fmi2Error, until fmi2Reset or fmi2SetFMUstate succeeds.
+ * - fmi2Fatal from the runtime means its Python object is gone: the instance is dead,
+ *   every call but fmi2FreeInstance answers fmi2Error, and that one frees only the
+ *   layer's part (the runtime would release the Python object a second time).
+ * - fmi2SetString refuses a value that is not UTF-8 before Python sees it. */
+typedef struct {
+    fmi2Component inner;
+    fmi2CallbackFunctions host;   /* the host's callbacks */
+    fmi2CallbackFunctions relayed; /* what the runtime gets: relay() with this instance */
+    char name[256];
+    int logging;                  /* the host wants debug messages */
+    int failed, dead;
+    int error_logged;             /* during the current call */
+    char first_error[512];
+} Instance;
+
+static void host_log(const Instance* self, fmi2String name, fmi2Status status,
+                     fmi2String category, const char* text)
+{
+    char escaped[4096];
+    escape_percent(text, escaped, sizeof escaped);
+    if (self->host.logger)
+        self->host.logger(self->host.componentEnvironment, name ? name : self->name, status,
+                          category, escaped);
+}
+
+static void relay(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                  fmi2String category, fmi2String message, ...)
+{
+    Instance* self = (Instance*)env;
+    if (status >= fmi2Error) {
+        self->error_logged = 1;
+        if (!self->first_error[0])
+            snprintf(self->first_error, sizeof self->first_error, "%s", message ? message : "");
+    }
+    if (self->logging || status >= fmi2Error) host_log(self, name, status, category, message);
+}
+
+static void say(Instance* self, fmi2Status status, const char* format, ...)
+{
+    char text[1024];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(text, sizeof text, format, args);
+    va_end(args);
+    host_log(self, NULL, status, status >= fmi2Error ? "logStatusError" : "logStatusWarning",
+             text);
+}
+
+/* A call the instance must refuse (failed or dead), logged; 0 if it may go on. */
+static int refuse(Instance* self, const char* function)
+{
+    if (self->dead) {
+        say(self, fmi2Error, "%s: %s refused: the instance died earlier (%s); free it",
+            CBV_MODEL, function, self->first_error);
+        return 1;
+    }
+    if (self->failed) {
+        say(self, fmi2Error, "%s: %s refused: the instance failed earlier (%s); reset it or "
+            "restore a state saved before", CBV_MODEL, function, self->first_error);
+        return 1;
+    }
+    self->error_logged = 0;
+    return 0;
+}
+
+/* The status the host gets for what the runtime answered. */
+static fmi2Status settle(Instance* self, fmi2Status status, const char* function)
+{
+    if (status == fmi2Fatal) {
+        self->dead = 1;
+        if (!self->first_error[0])
+            snprintf(self->first_error, sizeof self->first_error, "%s failed in the runtime",
+                     function);
+        say(self, fmi2Error, "%s: %s failed and the instance cannot go on (%s)", CBV_MODEL,
+            function, self->first_error);
+        return fmi2Error;
+    }
+    if (self->error_logged) {
+        self->failed = 1;
+        return status > fmi2Error ? status : fmi2Error;
+    }
+    return status;
 }
 
 EXPORT const char* fmi2GetTypesPlatform(void) { return "default"; }
@@ -396,28 +508,142 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType,
         log_error(functions, instanceName, why);
         return NULL;
     }
+    Instance* self = calloc(1, sizeof *self);
+    if (!self) {
+        log_error(functions, instanceName, CBV_MODEL ": out of memory");
+        return NULL;
+    }
+    if (functions) self->host = *functions;
+    self->relayed = self->host;
+    self->relayed.logger = relay;
+    self->relayed.componentEnvironment = self;
+    snprintf(self->name, sizeof self->name, "%s", instanceName ? instanceName : CBV_MODEL);
+    self->logging = loggingOn == fmi2True;
     /* pythonfmu's runtime decodes only %20 of the URI: hand it the decoded path. */
     snprintf(uri, sizeof uri, "file://%s", resources);
     pthread_mutex_lock(&setup_lock);
-    fmi2Component c = runtime.fmi2Instantiate(instanceName, fmuType, fmuGUID, uri, functions,
-                                              visible, loggingOn);
+    self->inner = runtime.fmi2Instantiate(instanceName, fmuType, fmuGUID, uri, &self->relayed,
+                                          visible, fmi2True);
     finalize_runtime_state();
     pthread_mutex_unlock(&setup_lock);
-    return c;
+    if (!self->inner) {
+        free(self);
+        return NULL;
+    }
+    return self;
 }
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    if (c && runtime.fmi2FreeInstance) runtime.fmi2FreeInstance(c);
+    Instance* self = (Instance*)c;
+    if (!self) return;
+    if (!self->dead && runtime.fmi2FreeInstance) runtime.fmi2FreeInstance(self->inner);
+    free(self);
 }
 
-/* Every other function takes an instance, which only the runtime can have made: a
- * call without one is an error, not a jump through a null pointer. */
-#define FORWARD(ret, name, params, args)                                                 \
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n,
+                                      const fmi2String categories[])
+{
+    Instance* self = (Instance*)c;
+    if (!self || self->dead) return fmi2Error;
+    self->logging = on == fmi2True;
+    /* The runtime keeps logging everything to relay(); only its categories filter. */
+    return runtime.fmi2SetDebugLogging(self->inner, fmi2True, on ? n : 0, on ? categories : NULL);
+}
+
+/* Length of the valid UTF-8 prefix of text (RFC 3629: no overlongs, no surrogates). */
+static size_t utf8_valid(const unsigned char* text)
+{
+    const unsigned char* p = text;
+    while (*p) {
+        unsigned char b = *p;
+        int n = b < 0x80 ? 0 : (b >> 5) == 0x6 ? 1 : (b >> 4) == 0xE ? 2 : (b >> 3) == 0x1E ? 3 : -1;
+        if (n < 0 || (n == 1 && b < 0xC2) || b > 0xF4) break;
+        int ok = 1;
+        for (int k = 1; k <= n; ++k)
+            if ((p[k] & 0xC0) != 0x80) ok = 0;
+        if (!ok) break;
+        if (n == 2 && ((b == 0xE0 && p[1] < 0xA0) || (b == 0xED && p[1] > 0x9F))) break;
+        if (n == 3 && ((b == 0xF0 && p[1] < 0x90) || (b == 0xF4 && p[1] > 0x8F))) break;
+        p += n + 1;
+    }
+    return (size_t)(p - text);
+}
+
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                const fmi2String value[])
+{
+    Instance* self = (Instance*)c;
+    if (!self || refuse(self, "fmi2SetString")) return fmi2Error;
+    for (size_t i = 0; i < n; ++i) {
+        const unsigned char* text = (const unsigned char*)(value[i] ? value[i] : "");
+        size_t valid = utf8_valid(text);
+        if (text[valid]) {
+            say(self, fmi2Error, "%s: fmi2SetString: the value for value reference %u is not "
+                "UTF-8 text (byte 0x%02x at position %zu); nothing was set", CBV_MODEL, vr[i],
+                text[valid], valid);
+            return fmi2Error;
+        }
+    }
+    return settle(self, runtime.fmi2SetString(self->inner, vr, n, value), "fmi2SetString");
+}
+
+/* Reset and a restored state are how a failed instance comes back (the FMU's Python
+ * side leaves its error state with them); a dead one does not. */
+static fmi2Status revive(Instance* self, fmi2Status status, const char* function)
+{
+    self->failed = 0;
+    status = settle(self, status, function);
+    if (status <= fmi2Warning) self->first_error[0] = '\0';
+    return status;
+}
+
+EXPORT fmi2Status fmi2Reset(fmi2Component c)
+{
+    Instance* self = (Instance*)c;
+    if (!self || self->dead) return self ? (refuse(self, "fmi2Reset"), fmi2Error) : fmi2Error;
+    self->error_logged = 0;
+    return revive(self, runtime.fmi2Reset(self->inner), "fmi2Reset");
+}
+
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    Instance* self = (Instance*)c;
+    if (!self || self->dead)
+        return self ? (refuse(self, "fmi2SetFMUstate"), fmi2Error) : fmi2Error;
+    self->error_logged = 0;
+    return revive(self, runtime.fmi2SetFMUstate(self->inner, state), "fmi2SetFMUstate");
+}
+
+/* The other functions: G refuses on a failed instance, P (reading values, states,
+ * terminating) goes on for a failed one but not a dead one; S is written out above. */
+#define FORWARD(ret, name, params, args, kind) FORWARD_##kind(ret, name, params, args)
+#define FORWARD_S(ret, name, params, args)
+#define FORWARD_G(ret, name, params, args)                                               \
     EXPORT ret name params                                                               \
     {                                                                                    \
-        if (!c || !runtime.name) return fmi2Error;                                       \
-        return runtime.name args;                                                        \
+        Instance* self = (Instance*)c;                                                   \
+        if (!self || !runtime.name || refuse(self, #name)) return fmi2Error;             \
+        {                                                                                \
+            fmi2Component c = self->inner;                                               \
+            return settle(self, runtime.name args, #name);                               \
+        }                                                                                \
+    }
+#define FORWARD_P(ret, name, params, args)                                               \
+    EXPORT ret name params                                                               \
+    {                                                                                    \
+        Instance* self = (Instance*)c;                                                   \
+        if (!self || !runtime.name) return fmi2Error;                                    \
+        if (self->dead) return (refuse(self, #name), fmi2Error);                         \
+        int failed = self->failed;                                                       \
+        self->error_logged = 0;                                                          \
+        fmi2Status status;                                                               \
+        {                                                                                \
+            fmi2Component c = self->inner;                                               \
+            status = settle(self, runtime.name args, #name);                             \
+        }                                                                                \
+        self->failed |= failed;                                                          \
+        return status;                                                                   \
     }
 FMI_FUNCTIONS(FORWARD)
 #undef FORWARD

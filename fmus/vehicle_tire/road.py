@@ -5,6 +5,7 @@ for the vehicle FMU and for the master.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +80,9 @@ def read_road_csv(path: str | Path) -> RoadProfile:
     path = Path(path)
     name = f"road file {str(path)!r}"
     try:
-        with open(path, encoding="utf-8") as fh:
+        with open(path, encoding="utf-8") as fh, warnings.catch_warnings():
+            # numpy warns of an empty table; "no data rows" below says it in one line.
+            warnings.simplefilter("ignore")
             header = fh.readline().strip().lstrip("\ufeff")
             cols = [c.strip() for c in header.split(",")]
             if cols[:2] != ["x", "z"]:
@@ -87,6 +90,9 @@ def read_road_csv(path: str | Path) -> RoadProfile:
             data = np.loadtxt(fh, delimiter=",", usecols=(0, 1), ndmin=2)
     except OSError as exc:
         raise ModelError(f"{name}: cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{name}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at "
+                         f"position {exc.start}); save it as UTF-8 CSV") from None
     except ValueError as exc:
         raise ModelError(f"{name}: malformed ({exc})") from None
     if data.size == 0:

@@ -1,9 +1,11 @@
 """The result files of one run (CONTRACT.md, "Results of `cbv run`").
 
 A folder of results is written whole or not at all: every file goes into a
-temporary folder beside ``out_dir`` first and is moved in only when all of them
-exist, so a run that fails half-way never leaves a plausible-looking but
-incomplete set of files behind.
+staging folder beside ``out_dir`` first, and that folder becomes ``out_dir`` by
+directory renames only when all files exist (:func:`_switch`). A run that fails
+or is killed half-way never leaves a plausible-looking but incomplete set of
+files, nor a mix of two runs; files in ``out_dir`` that no run writes are carried
+over into the new folder.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cbv_cosim.errors import InputError
 from cbv_cosim.results.data import TIMESERIES_COLUMNS, Results
 from cbv_cosim.scenario import scenario_to_dict
 from cbv_cosim.vehicle_tire.road import write_road_csv
@@ -102,36 +105,66 @@ def write_road(path: Path, results: Results) -> None:
     write_road_csv(path, *results.road_profile())
 
 
+STAGING = ".{name}.partial-"  # beside the target: the new folder while it is written
+RETIRED = ".{name}.old-"  # beside the target: the earlier folder while it is replaced
+
+
+def _clean_stale(out_dir: Path) -> None:
+    """Staging and retired folders a killed run left beside ``out_dir``."""
+    if not out_dir.parent.is_dir():
+        return
+    for pattern in (STAGING, RETIRED):
+        for stale in out_dir.parent.glob(pattern.format(name=out_dir.name) + "*"):
+            shutil.rmtree(stale, ignore_errors=True)
+
+
 @contextmanager
 def _staging(out_dir: Path) -> Iterator[Path]:
     """A temporary folder beside ``out_dir`` (same file system: moves are renames)."""
     out_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.partial-", dir=out_dir.parent))
+    tmp = Path(tempfile.mkdtemp(prefix=STAGING.format(name=out_dir.name), dir=out_dir.parent))
     try:
         yield tmp
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _move_in(staged: Path, out_dir: Path) -> None:
-    """Move every staged file into ``out_dir``; on failure take the moved ones out again."""
-    names = sorted(p.name for p in staged.iterdir())
-    out_dir.mkdir(parents=True, exist_ok=True)
-    moved: list[Path] = []
+def _keep_foreign(out_dir: Path, staged: Path, owned: set[str]) -> None:
+    """Files in ``out_dir`` that no run writes (a user's notes) go into the new folder
+    too, as hard links where the file system allows, so the switch loses nothing."""
+    if not out_dir.is_dir():
+        return
+    for path in out_dir.iterdir():
+        if path.name in owned or (staged / path.name).exists():
+            continue
+        target = staged / path.name
+        if path.is_dir() and not path.is_symlink():
+            shutil.copytree(path, target, symlinks=True)
+            continue
+        try:
+            os.link(path, target, follow_symlinks=False)
+        except OSError:
+            shutil.copy2(path, target, follow_symlinks=False)
+
+
+def _switch(staged: Path, out_dir: Path) -> None:
+    """Make ``staged`` the folder ``out_dir`` with directory renames only: a reader
+    (or a kill at any instant) finds the complete earlier folder, the complete new
+    one or, between the two renames, none; never a mix. What a kill leaves beside it
+    (``.<name>.partial-*``, ``.<name>.old-*``) the next run into it removes."""
+    if not out_dir.exists():
+        os.rename(staged, out_dir)
+        return
+    retired = Path(tempfile.mkdtemp(prefix=RETIRED.format(name=out_dir.name),
+                                    dir=out_dir.parent))
+    os.rename(out_dir, retired / "run")
     try:
-        for name in names:
-            os.replace(staged / name, out_dir / name)
-            moved.append(out_dir / name)
+        os.rename(staged, out_dir)
     except BaseException:
-        for path in moved:
-            path.unlink(missing_ok=True)
+        os.rename(retired / "run", out_dir)  # put the earlier run back
         raise
-
-
-def _remove_stale(out_dir: Path, written: set[str], owned: set[str]) -> None:
-    """Files of an earlier run that this run did not write (plots after --no-plots)."""
-    for name in owned - written:
-        (out_dir / name).unlink(missing_ok=True)
+    finally:
+        shutil.rmtree(retired, ignore_errors=True)
 
 
 def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> list[Path]:
@@ -140,9 +173,14 @@ def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> 
     Returns the paths written. On any exception nothing of this run is left in
     ``out_dir`` (an earlier run's files there stay untouched unless replaced).
     """
-    from cbv_cosim.results.plots import PLOT_FILES, write_plots  # matplotlib only when results are written
+    from cbv_cosim.results.plots import (  # matplotlib only when results are written
+        PLOT_FILES,
+        write_plots,
+    )
 
     out_dir = Path(out_dir)
+    check_writable(out_dir)
+    _clean_stale(out_dir)
     with _staging(out_dir) as tmp:
         write_timeseries_csv(tmp / TIMESERIES, results)
         write_summary_json(tmp / SUMMARY, results)
@@ -150,6 +188,33 @@ def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> 
         if plots:
             write_plots(results, tmp)
         written = {p.name for p in tmp.iterdir()}
-        _move_in(tmp, out_dir)
-    _remove_stale(out_dir, written, {TIMESERIES, SUMMARY, ROAD, *PLOT_FILES})
+        _keep_foreign(out_dir, tmp, {TIMESERIES, SUMMARY, ROAD, *PLOT_FILES})
+        _sync(tmp)
+        _switch(tmp, out_dir)
     return [out_dir / name for name in sorted(written)]
+
+
+def _sync(folder: Path) -> None:
+    """The staged files on disk before the switch makes them the results."""
+    for path in folder.iterdir():
+        if path.is_file():
+            with open(path, "rb") as fh:
+                os.fsync(fh.fileno())
+
+
+def check_writable(out_dir: Path) -> None:
+    """Fail now, naming ``out_dir``, if results cannot be written there: before a run
+    rather than after it."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise InputError(f"--out {out_dir}: exists and is not a folder")
+    parent = out_dir.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"--out {out_dir}: cannot write in {parent}")
+    try:
+        probe = Path(tempfile.mkdtemp(prefix=STAGING.format(name=out_dir.name), dir=parent))
+    except OSError as exc:
+        raise InputError(f"--out {out_dir}: cannot write there ({exc.strerror or exc})") from None
+    probe.rmdir()

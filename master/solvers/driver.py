@@ -6,12 +6,16 @@ progress, timing, statistics and the :class:`~cbv_cosim.results.Results`).
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
 
+from cbv_cosim.errors import Interrupted
 from cbv_cosim.results import Results
 from cbv_cosim.scenario import Scenario
 
@@ -62,21 +66,53 @@ def iteration_figures(iterations: np.ndarray) -> dict[str, Any]:
     }
 
 
+@contextmanager
+def deferred_signals() -> Iterator[list[int]]:
+    """Within the block SIGINT and SIGTERM only note their arrival (in the list it
+    yields): a signal never lands inside a step, where it would cut an FMU call
+    short (pythonfmu turns an exception in an FMU's code into fmi2Fatal and frees
+    the instance under the master). Outside the main thread, where no handler can
+    be set, the list stays empty and signals keep their handlers."""
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+
+    def note(signum, frame):  # noqa: ARG001 (signal handler signature)
+        received.append(signum)
+
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
 def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = None) -> Results:
     """Run ``stepper`` over the scenario's ``n_steps`` steps of ``dt`` and return the
-    results: one row per time point, wall time of initialization and stepping."""
-    n_steps = scenario.n_steps
+    results: one row per time point, wall time of initialization and stepping.
+
+    SIGINT and SIGTERM are taken between steps (:func:`deferred_signals`): the step
+    under way finishes, then :class:`~cbv_cosim.errors.Interrupted` is raised with
+    the time reached, and the stepper's owner frees its FMUs as on any error."""
+    n_steps, dt = scenario.n_steps, scenario.simulation.dt
     table = np.zeros((n_steps + 1, len(stepper.columns)))
     iterations = np.zeros(n_steps, dtype=np.int64)
     wall0 = time.perf_counter()
-    stepper.initialize()
-    stepper.record(0, table[0])
-    for n in range(n_steps):
-        k = stepper.step(n)
-        iterations[n] = k
-        stepper.record(n + 1, table[n + 1])
-        if progress is not None and (n + 1) % PROGRESS_EVERY == 0:
-            progress(PROGRESS_EVERY, {stepper.iterations: k})
+    with deferred_signals() as received:
+        stepper.initialize()
+        stepper.record(0, table[0])
+        for n in range(n_steps):
+            if received:
+                raise Interrupted(n * dt)
+            k = stepper.step(n)
+            iterations[n] = k
+            stepper.record(n + 1, table[n + 1])
+            if progress is not None and (n + 1) % PROGRESS_EVERY == 0:
+                progress(PROGRESS_EVERY, {stepper.iterations: k})
+        if received:
+            raise Interrupted(n_steps * dt)
     if progress is not None and n_steps % PROGRESS_EVERY:
         progress(n_steps % PROGRESS_EVERY, {})
     wall = time.perf_counter() - wall0
