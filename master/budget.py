@@ -18,11 +18,11 @@ from cbv_cosim.errors import InputError
 from cbv_cosim.scenario import Scenario
 
 # Bytes per unit of each size, from what the solvers and the writer hold at once:
-# a row of the result table (arrays, copies, the CSV text of a row while written),
+# a row of the result table (the table and its columns; the CSV is written in chunks),
 # a road sample or harmonic (generation works on complex FFT buffers), a spring
 # (the contact model's per-spring arrays), a mode squared (modal matrices, the
 # monolithic Jacobian) and, for the monolithic solver, a recorded spring force.
-ROW_BYTES = 2500
+ROW_BYTES = 400
 ROAD_SAMPLE_BYTES = 100
 HARMONIC_BYTES = 100
 SPRING_BYTES = 400
@@ -82,16 +82,20 @@ def estimate(s: Scenario) -> Budget:
         harmonics = road.n_harmonics or math.ceil(s.bridge.length / (2 * road.dx))
     springs = 1 if s.tire.model == "NSST" else s.tire.n_springs
     modes = s.bridge.modes
+    # A long road comes from a long run, a dense one from a small road.dx.
+    road_key = ("simulation.stop_time" if s.simulation.stop_time is not None
+                and path > 100 * s.bridge.length else "road.dx")
     costs = {
         "simulation.dt": (steps + 1) * ROW_BYTES,
-        "road.dx": samples * ROAD_SAMPLE_BYTES,
+        road_key: samples * ROAD_SAMPLE_BYTES,
         "road.n_harmonics": harmonics * HARMONIC_BYTES,
         "tire.n_springs": springs * SPRING_BYTES
         + ((steps + 1) * springs * 8 if s.coupling.method == "monolithic" else 0),
         "bridge.modes": float(modes) ** 2 * MODE2_BYTES,
     }
     if s.simulation.dt >= 1e-4:  # many steps from a long run rather than a small step
-        costs["simulation.stop_time"] = costs.pop("simulation.dt")
+        costs["simulation.stop_time"] = costs.get("simulation.stop_time", 0.0) + costs.pop(
+            "simulation.dt")
     largest = max(costs.items(), key=lambda kv: kv[1])
     per_step = STEP_BASE_S + STEP_PER_SPRING_S * springs
     if s.coupling.method == "implicit":

@@ -10,6 +10,8 @@ stderr, only on a terminal, and only once the run has taken a second (tqdm's
 
 from __future__ import annotations
 
+import os
+import shutil
 import sys
 from typing import IO, Any
 
@@ -17,6 +19,7 @@ from tqdm import tqdm
 
 from cbv_cosim.scenario import Scenario
 
+DEFAULT_WIDTH = 100
 # How the figures of ``info`` are labelled on the bar.
 LABELS = {"iterations": "iter/step", "newton": "newton/step"}
 
@@ -29,13 +32,18 @@ class ProgressBar:
         self.stop_time = scenario.stop_time
         self.steps = 0
         stream = sys.stderr if file is None else file
+        # A terminal that reports no width (a fresh pseudo-terminal) would get no bar
+        # at all from tqdm: give it a width.
+        width = shutil.get_terminal_size((DEFAULT_WIDTH, 24)).columns
         self.bar = tqdm(
             total=scenario.n_steps,
             unit="step",
             file=stream,
             delay=1.0,
             disable=not (enabled and _is_terminal(stream)),
-            dynamic_ncols=True,
+            dynamic_ncols=_has_width(stream),
+            ncols=None if _has_width(stream) else width,
+            nrows=None if _has_width(stream) else 24,
             leave=False,
         )
 
@@ -59,6 +67,13 @@ class ProgressBar:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _has_width(stream: IO[str]) -> bool:
+    try:
+        return os.get_terminal_size(stream.fileno()).columns > 0
+    except (AttributeError, ValueError, OSError):
+        return False
 
 
 def _is_terminal(stream: IO[str]) -> bool:

@@ -55,20 +55,24 @@ def _graph() -> tuple[dict[str, set[str]], list[tuple[str, int, str]]]:
     for name, path in modules.items():
         tree = ast.parse(path.read_text(encoding="utf-8"))
         is_package = path.name == "__init__.py"
-        top = set()
+        top, typing_only = set(), set()
         for node in tree.body:
             if isinstance(node, ast.Import | ast.ImportFrom):
                 top.add(id(node))
             if isinstance(node, ast.If):  # "if TYPE_CHECKING:" blocks are for annotations
-                top.update(id(n) for n in ast.walk(node))
+                typing_only.update(id(n) for n in ast.walk(node))
         for node in ast.walk(tree):
-            if not isinstance(node, ast.Import | ast.ImportFrom):
+            if not isinstance(node, ast.Import | ast.ImportFrom) or id(node) in typing_only:
                 continue
             targets = _imported(node, name, is_package)
             if id(node) not in top:
                 inner += [(name, node.lineno, t) for t in targets[:1]]
                 continue
-            graph[name].update(t for t in targets if t in modules and t != name)
+            # "from package import module" depends on the module, not on the package's
+            # __init__ (which runs first for any submodule).
+            named = [t for t in targets[1:] if t in modules]
+            used = named if named else targets[:1]
+            graph[name].update(t for t in used if t in modules and t != name)
     return graph, inner
 
 
@@ -93,8 +97,9 @@ def test_the_package_has_no_import_cycle():
 
 def test_imports_are_at_the_top_of_modules():
     _, inner = _graph()
+    # The entry point imports the CLI where a Ctrl-C during that import is handled.
     misplaced = [f"{m}:{line} imports {t}" for m, line, t in inner
-                 if not t.startswith(LAZY)]
+                 if not t.startswith(LAZY) and m != "cbv_cosim.entry"]
     assert not misplaced, misplaced
 
 

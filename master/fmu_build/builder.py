@@ -203,9 +203,43 @@ def build_fmus(out_dir: Path) -> dict[str, Path]:
             target = out_dir / f"{name}.fmu"
             os.replace(fmu, target)
             written[name] = target
+        _write_manifest(out_dir, written)
         return written
     finally:
         shutil.rmtree(work, ignore_errors=True)
+
+
+MANIFEST = ".fmus.sha256"  # beside the FMUs: the content hash of each, taken at build
+
+
+def _file_hash(path: Path) -> str:
+    with open(path, "rb") as fh:
+        return hashlib.file_digest(fh, "sha256").hexdigest()
+
+
+def _write_manifest(out_dir: Path, fmus: dict[str, Path]) -> None:
+    manifest = Path(out_dir) / MANIFEST
+    tmp = manifest.with_name(f"{manifest.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps({p.name: _file_hash(p) for p in fmus.values()}, indent=1) + "\n")
+    os.replace(tmp, manifest)
+
+
+def damaged_fmus(out_dir: Path) -> list[str]:
+    """The FMUs in ``out_dir`` whose content is not what the build wrote (changed inside
+    a valid zip, say), by file name; all of them when the build's record is missing."""
+    names = [f"{spec.model_identifier}.fmu" for spec in FMUS]
+    try:
+        recorded = json.loads((Path(out_dir) / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return names
+    damaged = []
+    for name in names:
+        try:
+            if recorded.get(name) != _file_hash(Path(out_dir) / name):
+                damaged.append(name)
+        except OSError:
+            damaged.append(name)
+    return damaged
 
 
 def native_limitation() -> str:
@@ -227,5 +261,6 @@ def fmus_are_stale(out_dir: Path) -> bool:
     return False
 
 
-__all__ = ["BuildError", "FMUS", "build_fmus", "fmus_are_stale", "native_limitation",
+__all__ = ["BuildError", "FMUS", "build_fmus", "damaged_fmus", "fmus_are_stale",
+           "native_limitation",
            "package_dir", "source_hash"]

@@ -4,9 +4,10 @@ rebuilt when the installed sources change (:func:`~.builder.fmus_are_stale`)."""
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
-from cbv_cosim.fmu_build.builder import build_fmus, fmus_are_stale
+from cbv_cosim.fmu_build.builder import build_fmus, damaged_fmus, fmus_are_stale
 
 
 def default_fmu_dir() -> Path:
@@ -19,9 +20,17 @@ def default_fmu_dir() -> Path:
 
 
 def ensure_fmus(fmu_dir: Path | None) -> Path:
-    """The folder holding up-to-date FMUs, building them if missing or stale."""
+    """The folder holding up-to-date FMUs, building them if missing or stale, or if
+    one's content is not what the build wrote (a damaged cache: rebuilt, with a
+    warning saying so)."""
     fmu_dir = default_fmu_dir() if fmu_dir is None else Path(fmu_dir)
     if fmus_are_stale(fmu_dir):
+        build_fmus(fmu_dir)
+        return fmu_dir
+    damaged = damaged_fmus(fmu_dir)
+    if damaged:
+        warnings.warn(f"the cached {', '.join(damaged)} in {fmu_dir} changed since it was "
+                      "built; rebuilding", stacklevel=2)
         build_fmus(fmu_dir)
     return fmu_dir
 

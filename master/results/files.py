@@ -30,6 +30,7 @@ TIMESERIES = "timeseries.csv"
 SUMMARY = "summary.json"
 ROAD = "road.csv"
 # Columns that count things: written as integers even when a solver stores floats.
+CSV_CHUNK_ROWS = 20000
 INTEGER_COLUMNS = frozenset({"n_active", "newton_iterations", "iterations"})
 # Beyond the vehicle's path, as the road generators do (docs/MODEL.md, choices).
 
@@ -56,10 +57,14 @@ def write_timeseries_csv(path: Path, results: Results) -> None:
     lengths = {len(results.columns[n]) for n in names}
     if len(lengths) != 1:
         raise ValueError(f"timeseries columns differ in length: {sorted(lengths)}")
-    texts = [_column_text(n, np.asarray(results.columns[n])) for n in names]
+    columns = [np.asarray(results.columns[n]) for n in names]
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(",".join(names) + "\n")
-        fh.writelines(",".join(row) + "\n" for row in zip(*texts, strict=True))
+        # In chunks of rows: the text of a long run would need many times its memory.
+        for start in range(0, lengths.pop(), CSV_CHUNK_ROWS):
+            texts = [_column_text(n, c[start:start + CSV_CHUNK_ROWS])
+                     for n, c in zip(names, columns, strict=True)]
+            fh.writelines(",".join(row) + "\n" for row in zip(*texts, strict=True))
 
 
 def _json_safe(value):

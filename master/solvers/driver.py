@@ -66,13 +66,21 @@ def iteration_figures(iterations: np.ndarray) -> dict[str, Any]:
     }
 
 
+_received: list[int] | None = None  # the signals noted by the active deferral
+
+
 @contextmanager
 def deferred_signals() -> Iterator[list[int]]:
     """Within the block SIGINT and SIGTERM only note their arrival (in the list it
-    yields): a signal never lands inside a step, where it would cut an FMU call
-    short (pythonfmu turns an exception in an FMU's code into fmi2Fatal and frees
-    the instance under the master). Outside the main thread, where no handler can
-    be set, the list stays empty and signals keep their handlers."""
+    yields): a signal never lands inside an FMU call, where it would cut the FMU's
+    code short (pythonfmu turns an exception there into fmi2Fatal and frees the
+    instance under the master). Blocks nest (an inner one shares the outer list).
+    Outside the main thread, where no handler can be set, the list stays empty and
+    signals keep their handlers."""
+    global _received
+    if _received is not None:
+        yield _received
+        return
     received: list[int] = []
     if threading.current_thread() is not threading.main_thread():
         yield received
@@ -82,11 +90,19 @@ def deferred_signals() -> Iterator[list[int]]:
         received.append(signum)
 
     previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    _received = received
     try:
         yield received
     finally:
+        _received = None
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+def check_interrupted(t: float) -> None:
+    """Raise :class:`~cbv_cosim.errors.Interrupted` if a deferred signal arrived."""
+    if _received:
+        raise Interrupted(t)
 
 
 def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = None) -> Results:
@@ -98,7 +114,7 @@ def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = 
     the time reached, and the stepper's owner frees its FMUs as on any error."""
     n_steps, dt = scenario.n_steps, scenario.simulation.dt
     table = np.zeros((n_steps + 1, len(stepper.columns)))
-    iterations = np.zeros(n_steps, dtype=np.int64)
+    iterations: list[int] = []
     wall0 = time.perf_counter()
     with deferred_signals() as received:
         stepper.initialize()
@@ -107,7 +123,7 @@ def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = 
             if received:
                 raise Interrupted(n * dt)
             k = stepper.step(n)
-            iterations[n] = k
+            iterations.append(k)
             stepper.record(n + 1, table[n + 1])
             if progress is not None and (n + 1) % PROGRESS_EVERY == 0:
                 progress(PROGRESS_EVERY, {stepper.iterations: k})
@@ -119,10 +135,11 @@ def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = 
     return Results(
         scenario=scenario,
         columns={name: table[:, j].copy() for j, name in enumerate(stepper.columns)},
-        coupling=stepper.statistics(iterations),
+        coupling=stepper.statistics(np.array(iterations, dtype=np.int64)),
         wall_time_s=wall,
         **stepper.extras(),
     )
 
 
-__all__ = ["PROGRESS_EVERY", "Progress", "Stepper", "integrate", "iteration_figures"]
+__all__ = ["PROGRESS_EVERY", "Progress", "Stepper", "check_interrupted", "deferred_signals",
+           "integrate", "iteration_figures"]

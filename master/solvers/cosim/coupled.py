@@ -35,6 +35,10 @@ class Coupled:
                         for i in system}
         self._outputs = {i.name: runners[i.name].signals(
             [c.output for c in system.outputs(i.name)]) for i in system}
+        # What a step of each instance touches, looked up once per call.
+        self._stepping = {i.name: (runners[i.name], self._inputs[i.name], self._outputs[i.name])
+                          for i in system}
+        self._ordered = tuple(runners[i.name] for i in system)
 
     def size(self, name: str) -> int:
         """How many coupling outputs instance ``name`` has."""
@@ -45,10 +49,10 @@ class Coupled:
 
     def step(self, name: str, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
         """Set the inputs of ``name``, advance it from ``t`` by ``dt``; its outputs."""
-        runner = self.runners[name]
-        runner.write(self._inputs[name], inputs)
+        runner, into, out = self._stepping[name]
+        runner.write(into, inputs)
         runner.do_step(t, dt)
-        return _finite(runner.read(self._outputs[name]), self._outputs[name].names, name, t + dt)
+        return _finite(runner.read(out), out.names, name, t + dt)
 
     def initialize(self, stop_time: float) -> None:
         """Start the instances in system order (MODEL.md section 8): each leaves
@@ -77,15 +81,15 @@ class Coupled:
                                        values)
 
     def save(self):
-        return [self.runners[i.name].get_state() for i in self.system]
+        return [runner.get_state() for runner in self._ordered]
 
     def restore(self, states) -> None:
-        for instance, state in zip(self.system, states, strict=True):
-            self.runners[instance.name].set_state(state)
+        for runner, state in zip(self._ordered, states, strict=True):
+            runner.set_state(state)
 
     def free(self, states) -> None:
-        for instance, state in zip(self.system, states, strict=True):
-            self.runners[instance.name].free_state(state)
+        for runner, state in zip(self._ordered, states, strict=True):
+            runner.free_state(state)
 
 
 __all__ = ["Coupled", "CouplingError"]

@@ -24,7 +24,7 @@ from fmpy.fmi2 import (
     fmi2ValueReference,
 )
 
-from cbv_cosim.errors import RunError
+from cbv_cosim.errors import InputError, RunError, one_line
 
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
@@ -53,20 +53,25 @@ class FmuRunner:
     ):
         self.path = Path(fmu_path)
         self.instance_name = instance_name
-        self.description = read_model_description(str(self.path))
-        self.variables = {v.name: v for v in self.description.modelVariables}
-        self.unzip_dir = extract(
-            str(self.path), unzipdir=None if unzip_dir is None else str(unzip_dir)
-        )
         self.messages: list[tuple[int, str]] = []
-        self.fmu = FMU2Slave(
-            guid=self.description.guid,
-            unzipDirectory=self.unzip_dir,
-            modelIdentifier=self.description.coSimulation.modelIdentifier,
-            instanceName=instance_name,
-        )
-        self._callbacks = self._make_callbacks()
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        try:
+            self.description = read_model_description(str(self.path))
+            self.variables = {v.name: v for v in self.description.modelVariables}
+            self.unzip_dir = extract(
+                str(self.path), unzipdir=None if unzip_dir is None else str(unzip_dir)
+            )
+            self.fmu = FMU2Slave(
+                guid=self.description.guid,
+                unzipDirectory=self.unzip_dir,
+                modelIdentifier=self.description.coSimulation.modelIdentifier,
+                instanceName=instance_name,
+            )
+            self._callbacks = self._make_callbacks()
+            self.fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as exc:  # noqa: BLE001 - a broken FMU fails in many ways
+            log = self.last_error()
+            raise InputError(f"{self.path}: cannot be loaded ({one_line(exc) or type(exc).__name__}"
+                             f"{'; ' + log if log else ''})") from None
         self.component = self.fmu.component
         # The calls made every iteration go to the C functions directly: fmpy's
         # checking wrapper costs as much as a bridge step's arithmetic. Statuses

@@ -28,7 +28,14 @@ from cbv_cosim.solvers.cosim.accelerations import make_acceleration
 from cbv_cosim.solvers.cosim.coupled import Coupled, CouplingError
 from cbv_cosim.solvers.cosim.fmu_runner import FMICallException, FMUError, FmuRunner
 from cbv_cosim.solvers.cosim.schemes import make_scheme
-from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
+from cbv_cosim.solvers.driver import (
+    Progress,
+    Stepper,
+    check_interrupted,
+    deferred_signals,
+    integrate,
+    iteration_figures,
+)
 from cbv_cosim.system import BRIDGE_MODEL, VEHICLE_MODEL, System, coupled_system
 from cbv_cosim.vehicle_tire.road import RoadProfile, write_road_csv
 
@@ -164,15 +171,18 @@ def solve_cosim(
             write_road_csv(road_file, road.x, road.z)
         system = coupled_system(scenario, road_file)
         runners: dict[str, FmuRunner] = {}
-        try:
-            for instance in system:
-                runners[instance.name] = FmuRunner(_fmu(fmu_dir, instance.model), instance.name,
-                                                   Path(work) / instance.name)
-            stepper = CosimStepper(scenario, Coupled(system, runners))
-            results = integrate(stepper, scenario, progress)
-        finally:
-            for runner in runners.values():
-                runner.close()
+        # Signals wait from the first FMU call to the last (FMU code is never cut short).
+        with deferred_signals():
+            try:
+                for instance in system:
+                    runners[instance.name] = FmuRunner(_fmu(fmu_dir, instance.model),
+                                                       instance.name, Path(work) / instance.name)
+                    check_interrupted(0.0)
+                stepper = CosimStepper(scenario, Coupled(system, runners))
+                results = integrate(stepper, scenario, progress)
+            finally:
+                for runner in runners.values():
+                    runner.close()
     if road is not None:
         results.road_x, results.road_z = road.x, road.z
     return results
