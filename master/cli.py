@@ -9,8 +9,11 @@ Set ``CBV_TRACEBACK=1`` to see the traceback of an unexpected error.
 from __future__ import annotations
 
 import os
+import signal
 import sys
+import threading
 import traceback
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,13 +21,14 @@ from typing import Any
 import click
 import numpy as np
 
-from cbv_cosim import api
+from cbv_cosim import api, budget
 from cbv_cosim.bench.sections import run_bench
-from cbv_cosim.errors import EXIT_INPUT, describe, one_line
+from cbv_cosim.errors import EXIT_INPUT, Interrupted, describe, one_line
 from cbv_cosim.fmu_build.builder import build_fmus, native_limitation
 from cbv_cosim.interop.system_files import write_system_files
 from cbv_cosim.paper.command import paper_command
 from cbv_cosim.progress import ProgressBar
+from cbv_cosim.results.files import check_writable
 from cbv_cosim.scenario import load_scenario
 from cbv_cosim.sweep import core as sweeps
 
@@ -41,22 +45,65 @@ def error_status(exc: BaseException) -> tuple[str, int]:
     return describe(exc)
 
 
+def _terminate_as_interrupt():
+    """Let SIGTERM end a command as Ctrl-C does (cleanly, status 130): the previous
+    SIGINT and SIGTERM handlers, to restore, or None where none can be set (not the
+    main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum, frame):  # noqa: ARG001
+        raise KeyboardInterrupt
+
+    return signal.getsignal(signal.SIGINT), signal.signal(signal.SIGTERM, interrupt)
+
+
+def _finished() -> None:
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A Python warning as one tidy line: ``cbv: warning: ...``."""
+    click.echo(f"cbv: warning: {one_line(message)}", err=True)
+
+
+class _Stopped(Exception):
+    """A KeyboardInterrupt carried past click, which would print a blank line for it."""
+
+
 class CbvGroup(click.Group):
     """A click group that reports every error as one line on stderr."""
 
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            raise _Stopped(exc) from None
+
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True, **extra: Any):
+        previous = _terminate_as_interrupt()
         try:
-            status = super().main(args, prog_name or "cbv", complete_var,
-                                  standalone_mode=False, **extra)
-        except click.exceptions.Abort:
-            click.echo("cbv: interrupted", err=True)
+            with warnings.catch_warnings():
+                warnings.showwarning = _one_line_warning
+                status = super().main(args, prog_name or "cbv", complete_var,
+                                      standalone_mode=False, **extra)
+        except (click.exceptions.Abort, KeyboardInterrupt, _Stopped) as exc:
+            cause = exc.args[0] if isinstance(exc, _Stopped) else exc
+            where = str(cause) if isinstance(cause, Interrupted) else "interrupted"
+            click.echo(f"cbv: {where}", err=True)
             status = EXIT_INTERRUPTED
         except Exception as exc:  # the last resort: still one line, never a traceback
             if os.environ.get("CBV_TRACEBACK"):
                 traceback.print_exc()
             message, status = error_status(exc)
             click.echo(f"cbv: error: {one_line(message)}", err=True)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous[0])
+                signal.signal(signal.SIGTERM, previous[1])
         status = status if isinstance(status, int) else 0
         if standalone_mode:
             sys.exit(status)
@@ -99,9 +146,15 @@ def run(scenario_file: Path, out_dir: Path | None, overrides: tuple[str, ...],
     """Run one scenario and write its results."""
     scenario = load_scenario(scenario_file, overrides)
     out_dir = out_dir if out_dir is not None else Path("results") / scenario_file.stem
+    check_writable(out_dir)  # before the run, not after it
+    size = budget.check(scenario)
+    if size.seconds > budget.LONG_RUN_S and not quiet:
+        click.echo(f"cbv: {size.steps} steps, about {budget.duration_text(size.seconds)} "
+                   "(estimate); Ctrl-C stops it cleanly", err=True)
     with ProgressBar(scenario, enabled=not quiet) as bar:
         results = api.run(scenario, progress=bar, fmu_dir=fmu_dir)
     written = api.save(results, out_dir, plots=not no_plots)
+    _finished()  # the results are there: from now on a signal cannot undo the run
     if not quiet:
         for line in summary_lines(results, out_dir, written):
             click.echo(line)
@@ -152,33 +205,37 @@ def summary_lines(results, out_dir: Path, written: Sequence[Path]) -> list[str]:
 @click.argument("sweep_file", metavar="SWEEP.toml",
                 type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
-              help="Folder for results.parquet  [default: results/<sweep name>]")
+              help="Folder for results.parquet, stats and report  [default: results/<sweep name>]")
 @click.option("--scheduler", metavar="ADDRESS",
               help="Run on this Dask scheduler, e.g. tcp://host:8786  [default: a local cluster]")
 @click.option("--workers", type=click.IntRange(min=1),
               help="Worker processes of the local cluster  [default: one per core]")
+@click.option("--fresh", is_flag=True,
+              help="Run every task again, forgetting the rows earlier runs left in the folder.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar, no summary.")
 def sweep(sweep_file: Path, out_dir: Path | None, scheduler: str | None,
-          workers: int | None, quiet: bool) -> None:
+          workers: int | None, fresh: bool, quiet: bool) -> None:
     """Run every combination of a sweep file's axes, times its seeds, on Dask.
 
-    Writes one row per task to DIR/results.parquet (and results.csv). Failed tasks
-    are rows with status "error"; the command then exits with status 1.
+    Writes one row per task to DIR/results.parquet (and results.csv), the statistics
+    over the seeds to DIR/stats.csv and a report to DIR/report.html and report.md.
+    Rows reach DIR/parts as tasks end: run the same command again after an
+    interruption and only the tasks without an ok row run. Failed tasks are rows
+    with status "error"; the command then exits with status 1.
     """
     if scheduler and workers:
         raise click.UsageError("--workers sizes the local cluster; with --scheduler, "
                                "start workers with 'dask worker ADDRESS'")
-    tasks = sweeps.plan_tasks(sweeps.load_sweep(sweep_file))  # every task checked: nothing ran
-    try:
-        sweeps.require_extra()
-    except sweeps.MissingExtraError as exc:
-        raise click.ClickException(str(exc)) from None
+    plan = sweeps.load_sweep(sweep_file)
+    tasks = sweeps.plan_tasks(plan)  # every task checked: nothing ran
+    sweeps.require_extra()
     fmus = sweeps.prepare_fmus(tasks)  # solvers installed; FMUs built once, here
     out_dir = out_dir if out_dir is not None else Path("results") / sweep_file.stem
     out_dir.mkdir(parents=True, exist_ok=True)  # an unwritable folder fails before the runs
-    outcome = sweeps.run_tasks(tasks, fmus=fmus, scheduler=scheduler, workers=workers,
-                               progress=not quiet)
-    written = sweeps.save_table(outcome.table, out_dir)
+    # Interrupted, it says how many rows are on disk (errors.Interrupted: status 130).
+    outcome = sweeps.run_tasks(tasks, out_dir, sweep=plan, fmus=fmus, scheduler=scheduler,
+                               workers=workers, progress=not quiet, fresh=fresh)
+    written = [*outcome.written, *sweeps.write_analysis(out_dir)]
     if not quiet:
         for line in sweeps.summary_lines(outcome, written):
             click.echo(line)
@@ -189,6 +246,19 @@ def sweep(sweep_file: Path, out_dir: Path | None, scheduler: str | None,
             f"{len(failed)} of {len(outcome.table)} tasks failed (first: task {first['task']}: "
             f"{first['error']}); all rows are in {written[0]}"
         )
+
+
+@main.command("sweep-report")
+@click.argument("result_dir", metavar="DIR", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--quiet", "-q", is_flag=True, help="Print nothing.")
+def sweep_report(result_dir: Path, quiet: bool) -> None:
+    """Rebuild a sweep's statistics and report from DIR/results.parquet alone.
+
+    Writes DIR/stats.csv, stats.parquet, report.html, report.md and DIR/figures/.
+    """
+    written = sweeps.write_analysis(result_dir)
+    if not quiet:
+        click.echo(f"report in {result_dir}: {', '.join(p.name for p in written)}")
 
 
 main.add_command(paper_command)

@@ -7,6 +7,7 @@ One two-worker process cluster serves every test that runs tasks.
 
 from __future__ import annotations
 
+import io
 import subprocess
 import sys
 import textwrap
@@ -21,6 +22,7 @@ from cli_helpers import assert_one_line_error, cbv
 from cbv_cosim import api
 from cbv_cosim.results.data import TIMESERIES_COLUMNS
 from cbv_cosim.sweep import core as sweep
+from cbv_cosim.sweep import execution, worker
 
 pd = pytest.importorskip("pandas")
 distributed = pytest.importorskip("distributed")
@@ -183,11 +185,14 @@ def test_a_bad_sweep_file_is_one_line_naming_the_key(tmp_path, text, fragments):
 
 def test_rows_are_the_direct_runs_of_the_tasks(tmp_path, scheduler):
     tasks = sweep.plan_tasks(sweep.load_sweep(write(tmp_path, TINY)))
-    outcome = sweep.run_tasks(tasks, scheduler=scheduler)
+    outcome = sweep.run_tasks(tasks, tmp_path / "out", scheduler=scheduler)
     table = outcome.table
     assert outcome.n_workers == 2 and outcome.axes == ["vehicle.speed", "tire.model"]
     assert list(table.columns[:6]) == ["task", "vehicle.speed", "tire.model", "seed", "status",
                                        "error"]
+    assert list(table.columns[-2:]) == ["task_id", "run_id"]
+    assert list(table["task_id"]) == [t.task_id for t in tasks]
+    assert set(table["run_id"]) == {outcome.run_id}
     for column in TIMESERIES_COLUMNS[1:]:
         assert {f"{column}_min", f"{column}_max"} <= set(table.columns)
     assert {"daf", "iterations_mean", "wall_time_s"} <= set(table.columns)
@@ -211,7 +216,7 @@ def test_rows_are_the_direct_runs_of_the_tasks(tmp_path, scheduler):
 def test_a_task_that_fails_at_run_time_is_a_row(tmp_path, scheduler):
     write_short_road(tmp_path)
     tasks = sweep.plan_tasks(sweep.load_sweep(write(tmp_path, SHORT_ROAD)))
-    table = sweep.run_tasks(tasks, scheduler=scheduler).table
+    table = sweep.run_tasks(tasks, tmp_path / "out", scheduler=scheduler).table
     ok, failed = table.iloc[0], table.iloc[1]
     assert (ok["status"], failed["status"]) == ("ok", "error")
     assert pd.isna(ok["error"]) and ok["daf"] > 0
@@ -221,7 +226,7 @@ def test_a_task_that_fails_at_run_time_is_a_row(tmp_path, scheduler):
 
 def test_the_table_is_written_whole(tmp_path, scheduler, monkeypatch):
     tasks = sweep.plan_tasks(sweep.load_sweep(write(tmp_path, "seeds = 2\n" + SHORT)))
-    outcome = sweep.run_tasks(tasks, scheduler=scheduler)
+    outcome = sweep.run_tasks(tasks, tmp_path / "run", scheduler=scheduler)
     out = tmp_path / "out"
     written = sweep.save_table(outcome.table, out)
     assert [p.name for p in written] == ["results.parquet", "results.csv"]
@@ -244,18 +249,19 @@ def test_the_table_is_written_whole(tmp_path, scheduler, monkeypatch):
 def test_summary_shows_the_daf_per_combination(tmp_path, scheduler):
     write_short_road(tmp_path)
     tasks = sweep.plan_tasks(sweep.load_sweep(write(tmp_path, SHORT_ROAD)))
-    outcome = sweep.run_tasks(tasks, scheduler=scheduler)
+    outcome = sweep.run_tasks(tasks, tmp_path / "out", scheduler=scheduler)
     lines = sweep.summary_lines(outcome, [tmp_path / "results.parquet"])
     assert lines[0].startswith("2 tasks on 2 workers") and lines[0].endswith("1 ok, 1 failed")
-    assert lines[1].split() == ["vehicle.speed", "ok", "daf", "mean", "daf", "min", "daf", "max"]
+    assert lines[1].split() == ["vehicle.speed", "ok", "daf", "mean", "daf", "min", "daf", "max",
+                                "mean+1.645sd"]
     assert lines[2].split()[:2] == ["1.0", "1/1"]
-    assert lines[3].split() == ["20.0", "0/1", "-", "-", "-"]
+    assert lines[3].split() == ["20.0", "0/1", "-", "-", "-", "-"]
     assert lines[4].startswith("failed: task 1 (vehicle.speed = 20.0, seed 0): road file")
     assert lines[-1] == f"results in {tmp_path}: results.parquet"
 
 
 def test_a_scheduler_without_workers_is_one_line(monkeypatch, capsys):
-    monkeypatch.setattr(sweep, "WORKER_WAIT_S", 0.2)
+    monkeypatch.setattr(execution, "WORKER_WAIT_S", 0.2)
     with sweep.dask_client(workers=0, processes=False) as empty:  # a scheduler alone
         address = empty.scheduler.address
         with pytest.raises(TimeoutError, match=f"start one with: dask worker {address}$"):
@@ -265,15 +271,15 @@ def test_a_scheduler_without_workers_is_one_line(monkeypatch, capsys):
 
 
 def test_workers_elsewhere_build_the_fmus_once_per_machine(monkeypatch, scheduler):
-    here = sweep.FmuSource("/client/fmus", sweep._host())
-    assert sweep.worker_fmu_dir(here) == Path("/client/fmus")  # same machine: the client's
+    here = sweep.FmuSource("/client/fmus", worker._host())
+    assert worker.worker_fmu_dir(here) == Path("/client/fmus")  # same machine: the client's
     builds = []
-    monkeypatch.setattr(sweep, "ensure_fmus", lambda d: builds.append(d) or Path("/own/fmus"))
-    monkeypatch.setattr(sweep, "_WORKER_FMU_DIRS", {})
-    monkeypatch.setattr(sweep, "_host", lambda: "another-machine")
+    monkeypatch.setattr(worker, "ensure_fmus", lambda d: builds.append(d) or Path("/own/fmus"))
+    monkeypatch.setattr(worker, "_WORKER_FMU_DIRS", {})
+    monkeypatch.setattr(worker, "_host", lambda: "another-machine")
     with distributed.Client(scheduler):  # the lock lives on the scheduler
-        assert sweep.worker_fmu_dir(here) == Path("/own/fmus")
-        assert sweep.worker_fmu_dir(here) == Path("/own/fmus")
+        assert worker.worker_fmu_dir(here) == Path("/own/fmus")
+        assert worker.worker_fmu_dir(here) == Path("/own/fmus")
     assert builds == [None]  # its own default folder, checked once per process
 
 
@@ -289,8 +295,8 @@ def test_co_simulation_tasks_use_the_fmus_built_before_them(tmp_path, monkeypatc
         "tire.model" = "NSST"
     """)
     tasks = sweep.plan_tasks(sweep.load_sweep(path))
-    assert sweep.prepare_fmus(tasks) == sweep.FmuSource(str(fmu_dir), sweep._host())
-    table = sweep.run_tasks(tasks, scheduler=scheduler).table
+    assert sweep.prepare_fmus(tasks) == sweep.FmuSource(str(fmu_dir), worker._host())
+    table = sweep.run_tasks(tasks, tmp_path / "out", scheduler=scheduler).table
     assert list(table["status"]) == ["ok", "ok"], list(table["error"])
     direct = api.run(tasks[0].scenario, fmu_dir=fmu_dir)
     assert table.loc[0, "daf"] == pytest.approx(direct.daf, rel=1e-12)
@@ -314,6 +320,8 @@ def test_cbv_sweep_end_to_end_on_a_local_cluster(tmp_path):
     assert "2 tasks on 2 workers" in proc.stdout and "results in" in proc.stdout
     table = pd.read_parquet(tmp_path / "o" / "results.parquet")
     assert list(table["status"]) == ["ok", "error"]
+    assert {"stats.csv", "report.html", "report.md"} <= {p.name for p in (tmp_path / "o").iterdir()}
+    assert "short_road.csv" in (tmp_path / "o" / "report.md").read_text()  # the failure
 
 
 def test_cbv_sweep_on_a_scheduler(tmp_path, capsys, monkeypatch, scheduler):
@@ -322,11 +330,34 @@ def test_cbv_sweep_on_a_scheduler(tmp_path, capsys, monkeypatch, scheduler):
     status, out, err = cbv(capsys, "sweep", "sweep.toml", "--scheduler", scheduler)
     assert status == 0, err
     assert out.splitlines()[0].startswith("8 tasks on 2 workers")
-    assert "results in results/sweep: results.parquet, results.csv" in out
+    assert ("results in results/sweep: results.parquet, results.csv, stats.csv, stats.parquet, "
+            "report.html, report.md") in out
     assert len(pd.read_parquet(tmp_path / "results" / "sweep" / "results.parquet")) == 8
     status, out, err = cbv(capsys, "sweep", "sweep.toml", "--scheduler", scheduler, "--quiet",
                            "--out", "q")
     assert (status, out) == (0, "") and (tmp_path / "q" / "results.parquet").is_file()
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_the_progress_bar_shows_tasks_rate_and_time_left(monkeypatch):
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    with execution._progress_bar(12, 4, True) as bar:  # 4 tasks done by an earlier run
+        for _ in range(3):
+            bar.update(1)
+            bar.refresh()
+    shown = terminal.getvalue().replace("\r", "\n").splitlines()
+    last = [line for line in shown if "7/12" in line][-1]
+    assert "task/s" in last and "<" in last  # the rate, elapsed<left
+    quiet = Terminal()
+    monkeypatch.setattr(sys, "stderr", quiet)
+    with execution._progress_bar(12, 0, False) as bar:  # --quiet
+        bar.update(1)
+    assert quiet.getvalue() == ""
 
 
 SOME_BAD_SWEEPS = BAD_SWEEPS[::3]
