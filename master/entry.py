@@ -2,14 +2,18 @@
 
 Loading the CLI imports numpy, scipy, fmpy and matplotlib, which takes a good part
 of a second: a Ctrl-C or SIGTERM in that time must end the program as one at any
-other moment does (one line, status 130), so this module, which imports nothing
-heavy, takes the signals first and imports the CLI inside a handler.
+other moment does (one line, status 130). An interrupt inside an extension
+module's initialization would break the module ("ImportError: initialization
+failed", then an abort when the interpreter finalizes), so this module, which
+imports nothing heavy, holds the signals back while it imports the CLI.
 """
 
 from __future__ import annotations
 
 import signal
 import sys
+
+from cbv_cosim.interrupts import deferred_signals
 
 EXIT_INTERRUPTED = 130
 
@@ -20,9 +24,9 @@ def _interrupt(signum, frame):  # noqa: ARG001 (signal handler signature)
 
 def main() -> None:
     signal.signal(signal.SIGTERM, _interrupt)
-    try:
-        from cbv_cosim.cli import main as cli_main  # the heavy import, interruptible
-    except KeyboardInterrupt:
+    with deferred_signals() as received:
+        from cbv_cosim.cli import main as cli_main  # the heavy import
+    if received:
         sys.stderr.write("cbv: interrupted\n")
         sys.exit(EXIT_INTERRUPTED)
     try:

@@ -6,16 +6,14 @@ progress, timing, statistics and the :class:`~cbv_cosim.results.Results`).
 
 from __future__ import annotations
 
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from cbv_cosim.errors import Interrupted
+from cbv_cosim.interrupts import deferred_signals
 from cbv_cosim.results import Results
 from cbv_cosim.scenario import Scenario
 
@@ -66,45 +64,6 @@ def iteration_figures(iterations: np.ndarray) -> dict[str, Any]:
     }
 
 
-_received: list[int] | None = None  # the signals noted by the active deferral
-
-
-@contextmanager
-def deferred_signals() -> Iterator[list[int]]:
-    """Within the block SIGINT and SIGTERM only note their arrival (in the list it
-    yields): a signal never lands inside an FMU call, where it would cut the FMU's
-    code short (pythonfmu turns an exception there into fmi2Fatal and frees the
-    instance under the master). Blocks nest (an inner one shares the outer list).
-    Outside the main thread, where no handler can be set, the list stays empty and
-    signals keep their handlers."""
-    global _received
-    if _received is not None:
-        yield _received
-        return
-    received: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield received
-        return
-
-    def note(signum, frame):  # noqa: ARG001 (signal handler signature)
-        received.append(signum)
-
-    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
-    _received = received
-    try:
-        yield received
-    finally:
-        _received = None
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-
-
-def check_interrupted(t: float) -> None:
-    """Raise :class:`~cbv_cosim.errors.Interrupted` if a deferred signal arrived."""
-    if _received:
-        raise Interrupted(t)
-
-
 def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = None) -> Results:
     """Run ``stepper`` over the scenario's ``n_steps`` steps of ``dt`` and return the
     results: one row per time point, wall time of initialization and stepping.
@@ -141,5 +100,5 @@ def integrate(stepper: Stepper, scenario: Scenario, progress: Progress | None = 
     )
 
 
-__all__ = ["PROGRESS_EVERY", "Progress", "Stepper", "check_interrupted", "deferred_signals",
+__all__ = ["PROGRESS_EVERY", "Progress", "Stepper",
            "integrate", "iteration_figures"]

@@ -22,20 +22,14 @@ import numpy as np
 
 from cbv_cosim.errors import InputError
 from cbv_cosim.fmu_build.cache import ensure_fmus
+from cbv_cosim.interrupts import check_interrupted, deferred_signals
 from cbv_cosim.results import Results
 from cbv_cosim.scenario import Scenario
 from cbv_cosim.solvers.cosim.accelerations import make_acceleration
 from cbv_cosim.solvers.cosim.coupled import Coupled, CouplingError
 from cbv_cosim.solvers.cosim.fmu_runner import FMICallException, FMUError, FmuRunner
 from cbv_cosim.solvers.cosim.schemes import make_scheme
-from cbv_cosim.solvers.driver import (
-    Progress,
-    Stepper,
-    check_interrupted,
-    deferred_signals,
-    integrate,
-    iteration_figures,
-)
+from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
 from cbv_cosim.system import BRIDGE_MODEL, VEHICLE_MODEL, System, coupled_system
 from cbv_cosim.vehicle_tire.road import RoadProfile, write_road_csv
 
