@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from cbv_cosim.errors import InputError
+from cbv_cosim.interrupts import check_interrupted, deferred_signals
 from cbv_cosim.results.data import TIMESERIES_COLUMNS, Results
 from cbv_cosim.scenario import scenario_to_dict
 from cbv_cosim.vehicle_tire.road import write_road_csv
@@ -178,15 +179,14 @@ def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> 
     Returns the paths written. On any exception nothing of this run is left in
     ``out_dir`` (an earlier run's files there stay untouched unless replaced).
     """
-    from cbv_cosim.results.plots import (  # matplotlib only when results are written
-        PLOT_FILES,
-        write_plots,
-    )
-
     out_dir = Path(out_dir)
     check_writable(out_dir)
     _clean_stale(out_dir)
-    with _staging(out_dir) as tmp:
+    # Signals wait while the files are written (matplotlib's import among them) and
+    # are taken just before the switch: an interrupted run leaves no folder.
+    with deferred_signals(), _staging(out_dir) as tmp:
+        from cbv_cosim.results.plots import PLOT_FILES, write_plots  # matplotlib: only here
+
         write_timeseries_csv(tmp / TIMESERIES, results)
         write_summary_json(tmp / SUMMARY, results)
         write_road(tmp / ROAD, results)
@@ -195,6 +195,7 @@ def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> 
         written = {p.name for p in tmp.iterdir()}
         _keep_foreign(out_dir, tmp, {TIMESERIES, SUMMARY, ROAD, *PLOT_FILES})
         _sync(tmp)
+        check_interrupted(results.scenario.stop_time)
         _switch(tmp, out_dir)
     return [out_dir / name for name in sorted(written)]
 
