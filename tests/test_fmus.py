@@ -570,7 +570,7 @@ def test_non_converged_step_is_discarded_and_can_be_retried(monkeypatch):
 
 
 def test_state_bytes_round_trip_exactly():
-    from cbv_cosim.common.fmi_slave import decode_state, encode_state
+    from cbv_cosim.common.fmu_state import decode_state, encode_state
 
     state = {"t": 0.1 + 0.2, "k": 7, "neg": -0.0, "nan": float("nan"), "s": "röad,x", "none": None,
              "a": np.array([1 / 3, -2.5e-300, np.inf]), "m": np.arange(6.0).reshape(2, 3),

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from cbv_cosim.common.errors import ConvergenceError
-from cbv_cosim.common.fmi_slave import decode_state, encode_state
+from cbv_cosim.common.fmu_state import decode_state, encode_state
 from cbv_cosim.common.newmark import Newmark
 from cbv_cosim.roughness import road_for_scenario
 from cbv_cosim.scenario import Scenario

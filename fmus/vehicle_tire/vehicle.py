@@ -101,7 +101,7 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class VehicleOutputs(NamedTuple):
     """What one evaluation at the current state hands to the bridge and the user.
 
-    A tuple, so that a serialized FMU state carries it (fmi_slave.encode_state): at a
+    A tuple, so that a serialized FMU state carries it (fmu_state.encode_state): at a
     touchdown the forces are not a function of the state alone (the touching springs'
     share of their jump is the balance of the step), so they are restored, not
     re-evaluated.
