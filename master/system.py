@@ -24,6 +24,19 @@ from cbv_cosim.scenario import Scenario
 VEHICLE_MODEL = "VehicleTire"
 BRIDGE_MODEL = "Bridge"
 
+
+def bridge_model(contacts: int) -> str:
+    """The model identifier of the Bridge FMU with ``contacts`` contact points:
+    ``Bridge`` (one contact, the FMU of CONTRACT.md) or ``Bridge_K<contacts>``."""
+    if int(contacts) != contacts or contacts < 1:
+        raise ValueError(f"a bridge has at least one contact point, got {contacts!r}")
+    return BRIDGE_MODEL if contacts == 1 else f"{BRIDGE_MODEL}_K{int(contacts)}"
+
+
+def is_bridge_model(model: str) -> bool:
+    """Whether ``model`` is a Bridge FMU's identifier (any number of contacts)."""
+    return model == BRIDGE_MODEL or model.startswith(f"{BRIDGE_MODEL}_K")
+
 # FMU parameter -> the Scenario attribute it takes its value from, per model. The
 # one place where a scenario key and an FMU variable are paired (names differ where
 # the FMU's are CONTRACT.md's: tire.radius is tire_radius, bridge.modes n_modes).
@@ -124,6 +137,6 @@ def coupled_system(scenario: Scenario, road_file: str = "") -> System:
 
 __all__ = [
     "BRIDGE_MODEL", "CONTACT_KINEMATICS", "CONTACT_LOAD", "Connection", "Instance",
-    "PARAMETERS", "System", "VEHICLE_MODEL", "contact_connections", "coupled_system",
+    "PARAMETERS", "System", "VEHICLE_MODEL", "bridge_model", "is_bridge_model", "contact_connections", "coupled_system",
     "model_parameters",
 ]
