@@ -9,6 +9,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
@@ -19,6 +20,7 @@ from typing import Any
 import jsonschema
 
 from cbv_cosim.errors import InputError
+from cbv_cosim.traffic import read_traffic
 from cbv_cosim.vehicle_tire.contact import TIRE_MODELS
 
 
@@ -32,6 +34,17 @@ class VehicleConfig:
     x_start: float = 0.0
     initial_state: str = "static"
     g: float = 9.81
+    direction: str = "left-to-right"  # or "right-to-left" (MODEL.md section 12)
+
+    @property
+    def sign(self) -> int:
+        """``d``: +1 left to right, -1 right to left."""
+        return 1 if self.direction == "left-to-right" else -1
+
+    @property
+    def velocity(self) -> float:
+        """``V = d v``, the contact centre's signed velocity."""
+        return self.sign * self.speed
 
 
 @dataclass(frozen=True)
@@ -95,6 +108,16 @@ class CouplingConfig:
 
 
 @dataclass(frozen=True)
+class VehicleSpec:
+    """One vehicle of the traffic (MODEL.md section 12): its quarter car, its tire and
+    the road of its lane (None: the scenario's ``[road]``)."""
+
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    tire: TireConfig = field(default_factory=TireConfig)
+    road: RoadConfig | None = None
+
+
+@dataclass(frozen=True)
 class Scenario:
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     tire: TireConfig = field(default_factory=TireConfig)
@@ -102,12 +125,27 @@ class Scenario:
     road: RoadConfig = field(default_factory=RoadConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
     coupling: CouplingConfig = field(default_factory=CouplingConfig)
+    # [[vehicles]] (and the rows of a traffic file), resolved; empty: the one vehicle
+    # of [vehicle] and [tire], which are otherwise the defaults of every listed vehicle.
+    vehicles: tuple[VehicleSpec, ...] = ()
+
+    @property
+    def fleet(self) -> tuple[VehicleSpec, ...]:
+        """Every vehicle of the run, in order (vehicle j is ``fleet[j - 1]``)."""
+        return self.vehicles or (VehicleSpec(self.vehicle, self.tire),)
+
+    def road_of(self, spec: VehicleSpec) -> RoadConfig:
+        """The road of a vehicle's lane."""
+        return self.road if spec.road is None else spec.road
 
     @property
     def stop_time(self) -> float:
         s = self.simulation.stop_time
         if s is None:
-            return (self.bridge.length - self.vehicle.x_start) / self.vehicle.speed
+            # Until the last contact centre is over the support it leaves by.
+            L = self.bridge.length
+            return max(((L if v.sign > 0 else 0.0) - v.x_start) / v.velocity
+                       for v in (spec.vehicle for spec in self.fleet))
         return s
 
     @property
@@ -160,11 +198,14 @@ def _choice(*values: str) -> dict:
 _POSITIVE = _number(exclusiveMinimum=0)
 _NON_NEGATIVE = _number(minimum=0)
 
+DIRECTIONS = ("left-to-right", "right-to-left")
+
 _SECTION_SCHEMAS: dict[str, dict[str, dict]] = {
     "vehicle": {
         "m_v": _POSITIVE, "m_t": _POSITIVE, "k_s": _POSITIVE, "c_s": _NON_NEGATIVE,
         "speed": _POSITIVE, "x_start": _number(),
         "initial_state": _choice("static", "unloaded"), "g": _POSITIVE,
+        "direction": _choice(*DIRECTIONS),
     },
     "tire": {
         "model": _choice(*TIRE_MODELS), "n_springs": _integer(1),
@@ -195,16 +236,53 @@ _SECTION_SCHEMAS: dict[str, dict[str, dict]] = {
     },
 }
 
+# Keys read when the scenario is read and then resolved away: entry_time becomes
+# x_start (MODEL.md section 12), so a written scenario holds positions only.
+_POSITION_KEYS = {"entry_time": _number(nullable=True)}
+POSITION_KEYS = ("x_start", "entry_time", "direction")  # each vehicle's own, never inherited
+
+
+def _table(keys: Mapping[str, dict]) -> dict:
+    return {"type": "object", "additionalProperties": False, "properties": dict(keys)}
+
+
+_VEHICLE_KEYS = {**_SECTION_SCHEMAS["vehicle"], **_POSITION_KEYS}
+# A named type: vehicle and tire keys, no position.
+_TYPE_SCHEMA = _table({
+    **{k: v for k, v in _SECTION_SCHEMAS["vehicle"].items() if k not in POSITION_KEYS},
+    "tire": _table(_SECTION_SCHEMAS["tire"]),
+})
+# One [[vehicles]] table: the vehicle's keys, its type, its tire and its lane's road.
+VEHICLE_SCHEMA = _table({
+    **_VEHICLE_KEYS, "type": {"type": "string"},
+    "tire": _table(_SECTION_SCHEMAS["tire"]), "road": _table(_SECTION_SCHEMAS["road"]),
+})
+
 SCHEMA: dict = {
     "$schema": "https://json-schema.org/draft/2020-12/schema",
     "title": "cbv_cosim scenario",
     "type": "object",
     "additionalProperties": False,
     "properties": {
-        section: {"type": "object", "additionalProperties": False, "properties": keys}
-        for section, keys in _SECTION_SCHEMAS.items()
+        **{section: _table(keys) for section, keys in _SECTION_SCHEMAS.items()},
+        "vehicle": _table(_VEHICLE_KEYS),
+        "vehicles": {"type": "array", "items": VEHICLE_SCHEMA},
+        "vehicle_types": {"type": "object", "additionalProperties": _TYPE_SCHEMA},
+        "traffic": _table({"file": {"type": ["string", "null"]}}),
     },
 }
+
+
+def key_of_path(path: Iterable[Any]) -> str:
+    """``vehicles[3].tire.model`` from the path ``["vehicles", 2, "tire", "model"]``:
+    vehicles are numbered from 1, as their result columns (``v3.u_v``)."""
+    out = ""
+    for part in path:
+        if isinstance(part, int):
+            out += f"[{part + 1}]"
+        else:
+            out += f".{part}" if out else str(part)
+    return out
 
 
 def _fmt(value: Any) -> str:
@@ -237,32 +315,42 @@ def did_you_mean(word: str, known: Iterable[str], prefix: str = "") -> str:
     return f"; did you mean {prefix + near[0]!r}?" if near else ""
 
 
-def _unknown_key_message(path: list[str], instance: dict, known: Iterable[str]) -> ScenarioError:
+def _unknown_key_message(path: list, instance: dict, known: Iterable[str],
+                         prefix: str = "") -> ScenarioError:
     known = list(known)
     extra = sorted(set(instance) - set(known))[0]
     hint = did_you_mean(extra, known)
-    if not path:
+    if not path and not prefix:
         return ScenarioError(
             f"[{extra}] is not a scenario section (sections: {', '.join(known)}){hint}", extra
         )
-    key = f"{path[0]}.{extra}"
+    where = prefix + key_of_path(path)
+    key = f"{where}.{extra}"
     return ScenarioError(
-        f"{key} is not a scenario key ([{path[0]}] has: {', '.join(known)}){hint}", key
+        f"{key} is not a scenario key ([{where}] has: {', '.join(known)}){hint}", key
     )
 
 
-def _schema_error(error) -> ScenarioError:
-    """One line naming the key, from a jsonschema ValidationError."""
-    path = [str(p) for p in error.absolute_path]
-    key = ".".join(path)
+def _schema_error(error, prefix: str = "") -> ScenarioError:
+    """One line naming the key, from a jsonschema ValidationError (``prefix``: where
+    the validated table sits, e.g. ``"vehicles[2]."``)."""
+    path = list(error.absolute_path)
+    key = prefix + key_of_path(path)
     kind, bound, value = error.validator, error.validator_value, error.instance
     if kind == "additionalProperties":
-        return _unknown_key_message(path, value, error.schema.get("properties", {}))
-    if kind == "type" and len(path) <= 1:
-        what = f"[{key}]" if path else "the scenario"
-        return ScenarioError(f"{what} must be a table of keys, got {_fmt(value)}", key)
+        properties = error.schema.get("properties")
+        if properties is None:  # a table of named tables: any name goes
+            return ScenarioError(f"{key}: {error.message}", key)  # pragma: no cover
+        return _unknown_key_message(path, value, properties, prefix)
     if kind == "type":
         expected = bound[0] if isinstance(bound, list) else bound
+        if expected == "object":
+            what = (f"[{key}]" if key else "the scenario") if len(path) <= 1 and not prefix \
+                else key
+            return ScenarioError(f"{what} must be a table of keys, got {_fmt(value)}", key)
+        if expected == "array":
+            return ScenarioError(f"{key} must be a list of tables ([[{key}]]), got "
+                                 f"{_fmt(value)}", key)
         return ScenarioError(f"{key} = {_fmt(value)} must be {_TYPE_WORDS[expected]}", key)
     if kind == "enum":
         return ScenarioError(f"{key} = {_fmt(value)} must be {_choices(bound)}", key)
@@ -274,29 +362,31 @@ def _schema_error(error) -> ScenarioError:
     return ScenarioError(f"{key or 'scenario'}: {error.message}", key)  # pragma: no cover
 
 
-def _check_finite(data: Mapping) -> None:
+def _check_finite(data: Any, path: tuple = (), prefix: str = "") -> None:
     """JSON Schema bounds do not reject nan (every comparison is false), TOML allows it."""
-    for section, keys in data.items():
-        if not isinstance(keys, Mapping):
-            continue
-        for key, value in keys.items():
-            if isinstance(value, float) and not math.isfinite(value):
-                raise ScenarioError(
-                    f"{section}.{key} = {_fmt(value)} must be a finite number", f"{section}.{key}"
-                )
+    items = data.items() if isinstance(data, Mapping) else \
+        enumerate(data) if isinstance(data, list) else ()
+    for name, value in items:
+        if isinstance(value, float) and not math.isfinite(value):
+            key = prefix + key_of_path((*path, name))
+            raise ScenarioError(f"{key} = {_fmt(value)} must be a finite number", key)
+        if isinstance(value, Mapping | list):
+            _check_finite(value, (*path, name), prefix)
 
 
-def _validator():
-    return jsonschema.Draft202012Validator(SCHEMA)
+def _validator(schema: dict = SCHEMA):
+    return jsonschema.Draft202012Validator(schema)
 
 
-def _validate_schema(data: Mapping) -> None:
-    _check_finite(data)
-    errors = sorted(_validator().iter_errors(data), key=lambda e: list(map(str, e.path)))
+def _validate_schema(data: Mapping, schema: dict = SCHEMA, prefix: str = "") -> None:
+    _check_finite(data, (), prefix)
+    errors = sorted(_validator(schema).iter_errors(data),
+                    key=lambda e: list(map(str, e.path)))
     if not errors:
         return
-    first = _schema_error(errors[0])
-    others = sorted({_schema_error(e).key or "scenario" for e in errors[1:]} - {first.key})
+    first = _schema_error(errors[0], prefix)
+    others = sorted({_schema_error(e, prefix).key or "scenario" for e in errors[1:]}
+                    - {first.key})
     if others:
         first = ScenarioError(f"{first} (also check: {', '.join(others)})", first.key)
     raise first
@@ -315,34 +405,61 @@ def _coerce(section: str, key: str, value: Any) -> Any:
     return value
 
 
-def _check_consistency(s: Scenario) -> None:
-    """Rules that tie several keys together (JSON Schema cannot compare values)."""
-    t, b, r, v, sim = s.tire, s.bridge, s.road, s.vehicle, s.simulation
+def _check_vehicle(spec: VehicleSpec, road: RoadConfig, b: BridgeConfig, has_stop: bool,
+                   where: tuple[str, str, str], origin: str) -> None:
+    """The rules tying one vehicle's keys together; ``where``: the prefixes of its
+    vehicle, tire and road keys (``vehicle``, ``tire``, ``road`` or ``vehicles[2]``, ...)."""
+    t, v = spec.tire, spec.vehicle
+    vk, tk, rk = where
     if t.model == "RNMST" and not t.footprint_length < 2.0 * t.radius:
         raise ScenarioError(
-            f"tire.footprint_length = {t.footprint_length:g} must be < 2*tire.radius = "
-            f"{2.0 * t.radius:g} for RNMST (MODEL.md section 4)", "tire.footprint_length",
+            f"{tk}.footprint_length = {t.footprint_length:g} must be < 2*{tk}.radius = "
+            f"{2.0 * t.radius:g} for RNMST (MODEL.md section 4){origin}",
+            f"{tk}.footprint_length",
         )
-    if not r.n_min < r.n_max:
+    if not road.n_min < road.n_max:
         raise ScenarioError(
-            f"road.n_min = {r.n_min:g} must be < road.n_max = {r.n_max:g}", "road.n_min"
+            f"{rk}.n_min = {road.n_min:g} must be < {rk}.n_max = {road.n_max:g}{origin}",
+            f"{rk}.n_min",
         )
-    if r.type == "file" and not r.file:
-        raise ScenarioError('road.file is required when road.type = "file"', "road.file")
-    if r.type != "file" and r.file:
+    if road.type == "file" and not road.file:
+        raise ScenarioError(f'{rk}.file is required when {rk}.type = "file"{origin}',
+                            f"{rk}.file")
+    if road.type != "file" and road.file:
         raise ScenarioError(
-            f'road.file is set but road.type = "{r.type}"; set road.type = "file" to use it',
-            "road.file",
+            f'{rk}.file is set but {rk}.type = "{road.type}"; set {rk}.type = "file" to use '
+            f"it{origin}", f"{rk}.file",
         )
+    if not has_stop:
+        entering_left = v.sign > 0
+        if entering_left and not v.x_start < b.length:
+            raise ScenarioError(
+                f"{vk}.x_start = {v.x_start:g} must be < bridge.length = {b.length:g} "
+                f"unless simulation.stop_time is set{origin}", f"{vk}.x_start",
+            )
+        if not entering_left and not v.x_start > 0.0:
+            raise ScenarioError(
+                f"{vk}.x_start = {v.x_start:g} must be > 0 for a vehicle driving right to "
+                f"left unless simulation.stop_time is set{origin}", f"{vk}.x_start",
+            )
+
+
+def _check_consistency(s: Scenario, origins: tuple[str, ...] = ()) -> None:
+    """Rules that tie several keys together (JSON Schema cannot compare values)."""
+    b, sim = s.bridge, s.simulation
+    has_stop = sim.stop_time is not None
+    if s.vehicles:
+        for j, spec in enumerate(s.vehicles, start=1):
+            vk = f"vehicles[{j}]"
+            rk = f"{vk}.road" if spec.road is not None else "road"
+            origin = f" ({origins[j - 1]})" if j <= len(origins) and origins[j - 1] else ""
+            _check_vehicle(spec, s.road_of(spec), b, has_stop, (vk, f"{vk}.tire", rk), origin)
+    else:
+        _check_vehicle(s.fleet[0], s.road, b, has_stop, ("vehicle", "tire", "road"), "")
     if b.sensor_x is not None and not 0.0 <= b.sensor_x <= b.length:
         raise ScenarioError(
             f"bridge.sensor_x = {b.sensor_x:g} must be in [0, bridge.length = {b.length:g}]",
             "bridge.sensor_x",
-        )
-    if sim.stop_time is None and not v.x_start < b.length:
-        raise ScenarioError(
-            f"vehicle.x_start = {v.x_start:g} must be < bridge.length = {b.length:g} "
-            "unless simulation.stop_time is set", "vehicle.x_start",
         )
     steps = s.stop_time / sim.dt
     if not math.isfinite(steps) or steps > MAX_STEPS:
@@ -357,35 +474,148 @@ def _check_consistency(s: Scenario) -> None:
         )
 
 
+def _config(section: str, given: Mapping[str, Any]):
+    """The dataclass of ``section`` from its TOML keys (validated)."""
+    cls = _SECTIONS[section]
+    return cls(**{_FIELD_OF_KEY.get((section, key), key): _coerce(section, key, value)
+                  for key, value in given.items()})
+
+
+def _resolve_position(table: Mapping[str, Any], length: float, key: str) -> dict[str, Any]:
+    """The vehicle keys with ``entry_time`` turned into ``x_start`` (MODEL.md section 12);
+    a right-to-left vehicle without either enters at ``x = L``."""
+    out = {k: v for k, v in table.items() if k != "entry_time"}
+    entry = table.get("entry_time")
+    rtl = table.get("direction") == "right-to-left"
+    if entry is not None:
+        if table.get("x_start") is not None:
+            raise ScenarioError(f"{key}.x_start and {key}.entry_time are both set: give one",
+                                f"{key}.entry_time")
+        speed = float(table.get("speed", VehicleConfig.speed))
+        out["x_start"] = length + speed * float(entry) if rtl else -speed * float(entry)
+    elif rtl and table.get("x_start") is None:
+        out["x_start"] = length
+    return out
+
+
+def _bridge_length(data: Mapping[str, Any]) -> float:
+    return float(data.get("bridge", {}).get("length", BridgeConfig.length))
+
+
+def _vehicle_list(data: Mapping[str, Any], tables: list[Mapping[str, Any]],
+                  origins: list[str]) -> tuple[VehicleSpec, ...]:
+    """The [[vehicles]] tables (validated) resolved over [vehicle], [tire], [road] and
+    the named [vehicle_types]."""
+    base_vehicle = {k: v for k, v in data.get("vehicle", {}).items() if k not in POSITION_KEYS}
+    base_tire = dict(data.get("tire", {}))
+    base_road = dict(data.get("road", {}))
+    types = data.get("vehicle_types", {})
+    length = _bridge_length(data)
+    specs = []
+    for j, table in enumerate(tables, start=1):
+        key = f"vehicles[{j}]"
+        origin = f" ({origins[j - 1]})" if origins[j - 1] else ""
+        kind: Mapping[str, Any] = {}
+        if table.get("type") is not None:
+            name = table["type"]
+            if name not in types:
+                known = ", ".join(types) or "none defined"
+                raise ScenarioError(
+                    f"{key}.type = {_fmt(name)} is not a [vehicle_types] entry ({known})"
+                    f"{did_you_mean(name, types)}{origin}", f"{key}.type")
+            kind = types[name]
+        own = {k: v for k, v in table.items() if k not in ("type", "tire", "road")}
+        vehicle = {**base_vehicle, **{k: v for k, v in kind.items() if k != "tire"}, **own}
+        tire = {**base_tire, **kind.get("tire", {}), **table.get("tire", {})}
+        road = None
+        if "road" in table:
+            road = _config("road", {**base_road, **table["road"]})
+        specs.append(VehicleSpec(
+            vehicle=_config("vehicle", _resolve_position(vehicle, length, key)),
+            tire=_config("tire", tire), road=road,
+        ))
+    return tuple(specs)
+
+
+def _traffic_tables(data: Mapping[str, Any]) -> tuple[list[dict], list[str]]:
+    """The rows of ``traffic.file`` as [[vehicles]] tables, each checked against the
+    vehicle schema with errors naming the file, the row and the column."""
+    name = data.get("traffic", {}).get("file")
+    if not name:
+        return [], []
+    tables, origins = [], []
+    for row in read_traffic(name, _traffic_columns()):
+        try:
+            _validate_schema(row.table, VEHICLE_SCHEMA)
+        except ScenarioError as exc:
+            raise ScenarioError(f"{name}: row {row.number} (line {row.line}), column "
+                                f"{exc.key}: {exc}", "traffic.file") from None
+        tables.append(row.table)
+        origins.append(f"{Path(name).name} row {row.number}")
+    return tables, origins
+
+
+def _traffic_columns() -> dict[str, str]:
+    """Column name -> ``number``, ``integer`` or ``string``: the keys a traffic file
+    may give, as in a [[vehicles]] table (``tire.model``, ``road.seed``)."""
+    def kind(schema: dict) -> str:
+        types = schema.get("type", "string")
+        types = types if isinstance(types, list) else [types]
+        return next(t for t in types if t != "null")
+
+    columns = {k: kind(v) for k, v in _VEHICLE_KEYS.items()}
+    columns["type"] = "string"
+    for section in ("tire", "road"):
+        columns.update({f"{section}.{k}": kind(v) for k, v in _SECTION_SCHEMAS[section].items()})
+    return columns
+
+
 def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
     """A validated Scenario from nested ``{section: {key: value}}`` (TOML keys)."""
     if not isinstance(data, Mapping):
         raise ScenarioError(f"the scenario must be a table of sections, got {_fmt(data)}")
     _validate_schema(data)
-    parts = {}
-    for section, cls in _SECTIONS.items():
-        given = data.get(section, {})
-        kwargs = {
-            _FIELD_OF_KEY.get((section, key), key): _coerce(section, key, value)
-            for key, value in given.items()
-        }
-        parts[section] = cls(**kwargs)
+    length = _bridge_length(data)
+    parts: dict[str, Any] = {}
+    for section in _SECTIONS:
+        given = dict(data.get(section, {}))
+        if section == "vehicle":
+            given = _resolve_position(given, length, "vehicle")
+        parts[section] = _config(section, given)
+    tables = list(data.get("vehicles", []))
+    origins = [""] * len(tables)
+    more, more_origins = _traffic_tables(data)
+    tables += more
+    origins += more_origins
+    if tables:
+        parts["vehicles"] = _vehicle_list(data, tables, origins)
     scenario = Scenario(**parts)
-    _check_consistency(scenario)
+    _check_consistency(scenario, tuple(origins))
     return scenario
 
 
-def scenario_to_dict(s: Scenario) -> dict[str, dict[str, Any]]:
+def _section_dict(section: str, config) -> dict[str, Any]:
+    return {
+        _KEY_OF_FIELD.get((section, f.name), f.name): getattr(config, f.name)
+        for f in fields(config)
+        if getattr(config, f.name) is not None
+    }
+
+
+def scenario_to_dict(s: Scenario) -> dict[str, Any]:
     """Nested ``{section: {key: value}}`` with TOML keys; unset optional keys are left out,
-    so the result is valid TOML and JSON and ``scenario_from_dict`` reads it back equal."""
-    out: dict[str, dict[str, Any]] = {}
-    for section in _SECTIONS:
-        config = getattr(s, section)
-        out[section] = {
-            _KEY_OF_FIELD.get((section, f.name), f.name): getattr(config, f.name)
-            for f in fields(config)
-            if getattr(config, f.name) is not None
-        }
+    so the result is valid TOML and JSON and ``scenario_from_dict`` reads it back equal.
+    Listed vehicles are written whole (a traffic file's rows too, named types resolved)."""
+    out: dict[str, Any] = {section: _section_dict(section, getattr(s, section))
+                           for section in _SECTIONS}
+    if s.vehicles:
+        out["vehicles"] = []
+        for spec in s.vehicles:
+            table = {**_section_dict("vehicle", spec.vehicle),
+                     "tire": _section_dict("tire", spec.tire)}
+            if spec.road is not None:
+                table["road"] = _section_dict("road", spec.road)
+            out["vehicles"].append(table)
     return out
 
 
@@ -394,14 +624,32 @@ def validate(s: Scenario) -> Scenario:
     return scenario_from_dict(scenario_to_dict(s))
 
 
+_VEHICLE_KEY = re.compile(r"^vehicles\[(\d+)\]\.((?:tire\.|road\.)?[A-Za-z_]\w*)$")
+
+
+def split_key(key: str) -> tuple[Any, ...] | None:
+    """The path of a dotted scenario key, or None if it is not one: ``section.key``, or
+    one listed vehicle's ``vehicles[J].key``, ``vehicles[J].tire.key``,
+    ``vehicles[J].road.key`` (J from 1) -> ``("vehicles", J - 1, "tire", "key")``."""
+    m = _VEHICLE_KEY.match(key)
+    if m:
+        j = int(m.group(1))
+        return ("vehicles", j - 1, *m.group(2).split(".")) if j >= 1 else None
+    section, dot, name = key.partition(".")
+    if not (dot and section and name) or "." in name or "[" in key:
+        return None
+    return (section, name)
+
+
 def parse_override(text: str) -> tuple[str, Any]:
     """``section.key=value`` -> (``section.key``, value): the value is read as TOML,
     and as a plain string when it is not TOML (so ``tire.model=NSST`` needs no quotes)."""
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
-    if not sep or key.count(".") != 1 or not all(key.split(".")):
+    if not sep or split_key(key) is None:
         raise ScenarioError(
-            f"--set {text!r}: expected section.key=value, e.g. tire.model=NSST", key or None
+            f"--set {text!r}: expected section.key=value, e.g. tire.model=NSST "
+            "or vehicles[2].speed=10", key or None
         )
     try:
         value = tomllib.loads(f"value = {raw}")["value"]
@@ -410,11 +658,59 @@ def parse_override(text: str) -> tuple[str, Any]:
     return key, value
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
-    """A copy of ``data`` with ``{"section.key": value}`` set (validated later, as file keys)."""
+def expand_traffic(data: Mapping[str, Any]) -> dict:
+    """A copy of ``data`` with the rows of ``traffic.file`` appended to [[vehicles]], so
+    that each can be addressed as ``vehicles[J]``."""
     out = copy.deepcopy(dict(data))
+    traffic = out.get("traffic")
+    if isinstance(traffic, dict) and traffic.get("file"):
+        _validate_schema({"traffic": traffic})
+        tables, _ = _traffic_tables(out)
+        vehicles = out.setdefault("vehicles", [])
+        if not isinstance(vehicles, list):
+            raise ScenarioError(f"vehicles must be a list of tables ([[vehicles]]), got "
+                                f"{_fmt(vehicles)}", "vehicles")
+        vehicles.extend(tables)
+        del out["traffic"]
+    return out
+
+
+def get_key(data: Mapping[str, Any], key: str) -> Any:
+    """The value of a dotted key in scenario data (None if unset)."""
+    node: Any = data
+    for part in split_key(key) or ():
+        try:
+            node = node[part]
+        except (KeyError, IndexError, TypeError):
+            return None
+    return node
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict:
+    """A copy of ``data`` with ``{"section.key": value}`` set (validated later, as file keys);
+    ``vehicles[J].key`` sets a key of the J-th listed vehicle (a traffic file's rows count,
+    after the [[vehicles]] tables)."""
+    out = copy.deepcopy(dict(data))
+    if any(k.startswith("vehicles[") for k in overrides):
+        out = expand_traffic(out)
     for dotted, value in overrides.items():
-        section, _, key = dotted.partition(".")
+        path = split_key(dotted)
+        if path is None:
+            raise ScenarioError(f"{dotted!r} is not a scenario key: expected section.key or "
+                                "vehicles[J].key", dotted)
+        if path[0] == "vehicles":
+            vehicles = out.get("vehicles", [])
+            j = path[1]
+            if not isinstance(vehicles, list) or j >= len(vehicles):
+                n = len(vehicles) if isinstance(vehicles, list) else 0
+                raise ScenarioError(f"{dotted}: the scenario lists {n} vehicle"
+                                    f"{'' if n == 1 else 's'} ([[vehicles]])", dotted)
+            table = vehicles[j]
+            for part in path[2:-1]:
+                table = table.setdefault(part, {})
+            table[path[-1]] = value
+            continue
+        section, key = path
         table = out.setdefault(section, {})
         if not isinstance(table, dict):
             raise ScenarioError(
@@ -451,9 +747,15 @@ def resolve_file(value: Any, base: Path) -> Any:
 
 
 def _resolve_road_file(data: dict, base: Path) -> None:
-    road = data.get("road")
-    if isinstance(road, dict) and "file" in road:
-        road["file"] = resolve_file(road["file"], base)
+    """Relative file names of the scenario (road, traffic, each vehicle's road) taken
+    relative to ``base``."""
+    tables = [data.get("road"), data.get("traffic")]
+    vehicles = data.get("vehicles")
+    if isinstance(vehicles, list):
+        tables += [v.get("road") for v in vehicles if isinstance(v, dict)]
+    for table in tables:
+        if isinstance(table, dict) and "file" in table:
+            table["file"] = resolve_file(table["file"], base)
 
 
 def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ()) -> Scenario:
@@ -466,8 +768,10 @@ def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ())
     data = _read_toml(path) if path is not None else {}
     _resolve_road_file(data, path.parent if path is not None else Path.cwd())
     parsed = dict(parse_override(item) for item in overrides)
-    if isinstance(parsed.get("road.file"), str) and parsed["road.file"]:
-        parsed["road.file"] = str(Path(parsed["road.file"]).expanduser().resolve())
+    for key, value in parsed.items():
+        if key.endswith("road.file") or key == "traffic.file":
+            if isinstance(value, str) and value:
+                parsed[key] = str(Path(value).expanduser().resolve())
     data = apply_overrides(data, parsed)
     try:
         scenario = scenario_from_dict(data)
@@ -477,8 +781,13 @@ def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ())
         )
         origin = " (from --set)" if from_set else f" (in {path})" if path else ""
         raise ScenarioError(f"{exc}{origin}", exc.key) from None
-    road_file = scenario.road.file
-    if scenario.road.type == "file" and road_file and not Path(road_file).is_file():
-        origin = " (from --set)" if "road.file" in parsed or path is None else f" (in {path})"
-        raise ScenarioError(f"road.file = {_fmt(road_file)} not found{origin}", "road.file")
+    lanes = [("road", scenario.road)] + [
+        (f"vehicles[{j}].road", spec.road) for j, spec in enumerate(scenario.vehicles, 1)
+        if spec.road is not None]
+    for key, road in lanes:
+        if road.type == "file" and road.file and not Path(road.file).is_file():
+            origin = " (from --set)" if f"{key}.file" in parsed or path is None \
+                else f" (in {path})"
+            raise ScenarioError(f"{key}.file = {_fmt(road.file)} not found{origin}",
+                                f"{key}.file")
     return scenario
