@@ -14,7 +14,7 @@ import numpy as np
 from scipy import fft, signal
 
 from cbv_cosim.common.errors import ModelError
-from cbv_cosim.scenario import ROAD_TYPES, Scenario
+from cbv_cosim.scenario import ROAD_TYPES, RoadConfig, Scenario, VehicleSpec
 from cbv_cosim.vehicle_tire.road import RoadProfile, read_road_csv
 
 N0 = 0.1  # reference spatial frequency of ISO 8608, cycle/m
@@ -203,16 +203,19 @@ def target_variance(
     raise ModelError(f"no target variance for road type {road_type!r}")
 
 
-def footprint_extent(scenario: Scenario, margin: float = ROAD_MARGIN) -> tuple[float, float]:
+def footprint_extent(scenario: Scenario, margin: float = ROAD_MARGIN,
+                     spec: VehicleSpec | None = None) -> tuple[float, float]:
     """``x`` range the road must cover over the run, ``margin`` included (MODEL.md section 5).
 
-    The contact centre travels from ``x_start`` to ``x_start + speed * stop_time``; the
+    The contact centre travels from ``x_start`` to ``x_start + V * stop_time``; the
     footprint reaches ``Lc/2`` either side (0 for NSST, a single point), and
-    ``ROAD_MARGIN`` more keeps road under the tire on approach and exit.
+    ``ROAD_MARGIN`` more keeps road under the tire on approach and exit. ``spec``:
+    the vehicle (default: the scenario's first).
     """
-    vehicle = scenario.vehicle
-    half = 0.0 if scenario.tire.model == "NSST" else 0.5 * scenario.tire.footprint_length
-    x_end = vehicle.x_start + vehicle.speed * scenario.stop_time
+    spec = scenario.fleet[0] if spec is None else spec
+    vehicle, tire = spec.vehicle, spec.tire
+    half = 0.0 if tire.model == "NSST" else 0.5 * tire.footprint_length
+    x_end = vehicle.x_start + vehicle.velocity * scenario.stop_time
     lo, hi = min(vehicle.x_start, x_end), max(vehicle.x_start, x_end)
     return lo - half - margin, hi + half + margin
 
@@ -224,16 +227,16 @@ def road_grid(x_min: float, x_max: float, dx: float) -> np.ndarray:
     return x_min + dx * np.arange(n_points)
 
 
-def road_for_scenario(scenario: Scenario) -> RoadProfile:
-    """The road profile a run uses, checked to cover :func:`footprint_extent`."""
-    road = scenario.road
-    x_min, x_max = footprint_extent(scenario)
+def road_profile(road: RoadConfig, extent: tuple[float, float],
+                 path: tuple[float, float], bridge_length: float) -> RoadProfile:
+    """The profile of ``road`` over ``extent``; a measured file must cover ``path``
+    (the footprint's own path, no margin)."""
+    x_min, x_max = extent
     if road.type == "file":
         if not road.file:
             raise ModelError("road type 'file' needs road.file, the path of an x,z CSV")
         profile = read_road_csv(road.file)
-        # A measured profile needs to cover the footprint's path itself, no margin.
-        profile.require_covers(*footprint_extent(scenario, margin=0.0))
+        profile.require_covers(*path)
         return profile
     if road.type == "flat":
         return RoadProfile([x_min, x_max], [0.0, 0.0], name="flat road")
@@ -243,7 +246,7 @@ def road_for_scenario(scenario: Scenario) -> RoadProfile:
         # The paper's N = L / (2 dx): 12500 harmonics for 25 m at 1 mm.
         n_harmonics = road.n_harmonics
         if n_harmonics is None:
-            n_harmonics = max(1, round(scenario.bridge.length / (2.0 * road.dx)))
+            n_harmonics = max(1, round(bridge_length / (2.0 * road.dx)))
         z = iso8608_heights(
             x_min, x.size, road.dx, G0, road.n_min, road.n_max, n_harmonics, road.seed
         )
@@ -255,3 +258,39 @@ def road_for_scenario(scenario: Scenario) -> RoadProfile:
     else:
         raise ModelError(f"road type must be one of {', '.join(ROAD_TYPES)}, got {road.type!r}")
     return RoadProfile(x, z, name=name)
+
+
+def road_for_scenario(scenario: Scenario) -> RoadProfile:
+    """The road profile a run uses (its first vehicle's lane), checked to cover
+    :func:`footprint_extent`."""
+    return vehicle_roads(scenario)[0]
+
+
+def vehicle_roads(scenario: Scenario) -> tuple[RoadProfile, ...]:
+    """The road each vehicle reads (MODEL.md section 12): one profile per lane (per
+    distinct road keys), shared by its vehicles and covering all of their paths."""
+    fleet = scenario.fleet
+    lanes: dict[RoadConfig, list[VehicleSpec]] = {}
+    for spec in fleet:
+        lanes.setdefault(scenario.road_of(spec), []).append(spec)
+    profiles = {}
+    for road, specs in lanes.items():
+        extents = [footprint_extent(scenario, spec=v) for v in specs]
+        paths = [footprint_extent(scenario, margin=0.0, spec=v) for v in specs]
+        extent = (min(e[0] for e in extents), max(e[1] for e in extents))
+        path = (min(p[0] for p in paths), max(p[1] for p in paths))
+        profiles[road] = road_profile(road, extent, path, scenario.bridge.length)
+    return tuple(profiles[scenario.road_of(spec)] for spec in fleet)
+
+
+def per_vehicle(scenario: Scenario, roads) -> list:
+    """The road of each vehicle: ``roads`` as given per vehicle (a list or tuple), or
+    one profile (or None) for a single vehicle; else each vehicle's lane
+    (:func:`vehicle_roads`)."""
+    if isinstance(roads, list | tuple):
+        if len(roads) != len(scenario.fleet):
+            raise ValueError(f"{len(roads)} roads for {len(scenario.fleet)} vehicles")
+        return list(roads)
+    if len(scenario.fleet) == 1:
+        return [roads]
+    return list(vehicle_roads(scenario))

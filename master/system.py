@@ -9,17 +9,18 @@ scenario keys and FMU parameter names (CONTRACT.md).
 Connections are MODEL.md section 8, per contact point: the vehicle's
 ``contact.x``, ``.v``, ``.Fz``, ``.My`` to the bridge's ``contact[k].*``, and the
 bridge's ``contact[k].w``, ``.slope``, ``.w_rate``, ``.slope_rate`` back. A system
-of several vehicles is the same data with more instances, each on a contact
-point of its own.
+of several vehicles (MODEL.md section 12) is the same data with more instances,
+vehicle ``j`` on contact point ``j`` of a bridge built with as many.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from operator import attrgetter
+from types import SimpleNamespace
 
-from cbv_cosim.scenario import Scenario
+from cbv_cosim.scenario import Scenario, VehicleSpec
 
 VEHICLE_MODEL = "VehicleTire"
 BRIDGE_MODEL = "Bridge"
@@ -48,6 +49,7 @@ PARAMETERS: dict[str, dict[str, str]] = {
         "footprint_length": "tire.footprint_length", "tire_radius": "tire.radius",
         "spring_exponent": "tire.exponent", "road_file": "",  # the run's own road file
         "initial_state": "vehicle.initial_state", "bridge_length": "bridge.length",
+        "direction": "vehicle.direction",
     },
     BRIDGE_MODEL: {
         "length": "bridge.length", "E": "bridge.E", "I": "bridge.I", "A": "bridge.A",
@@ -107,13 +109,28 @@ class System:
         return iter(self.instances)
 
 
-def model_parameters(model: str, scenario: Scenario, **given: object) -> dict[str, object]:
+def model_parameters(model: str, scenario: Scenario | object, **given: object
+                     ) -> dict[str, object]:
     """The parameter values of ``model`` in ``scenario`` (``given``: those that are not
-    scenario keys, such as the vehicle's ``road_file``)."""
+    scenario keys, such as the vehicle's ``road_file``). ``scenario`` may be any object
+    with the attributes the mapping names (one vehicle's view: :func:`vehicle_view`)."""
     values = {}
     for name, attribute in PARAMETERS[model].items():
         values[name] = given[name] if not attribute else attrgetter(attribute)(scenario)
     return values
+
+
+def vehicle_view(scenario: Scenario, spec: VehicleSpec) -> SimpleNamespace:
+    """What the ``PARAMETERS`` mapping reads for one vehicle: its ``vehicle`` and ``tire``,
+    the scenario's ``bridge``."""
+    return SimpleNamespace(vehicle=spec.vehicle, tire=spec.tire, bridge=scenario.bridge)
+
+
+def vehicle_names(scenario: Scenario) -> tuple[str, ...]:
+    """The vehicles' instance names: ``vehicle`` alone, else ``v1`` ... ``vN`` (the prefix
+    of their result columns)."""
+    n = len(scenario.fleet)
+    return ("vehicle",) if n == 1 else tuple(f"v{j}" for j in range(1, n + 1))
 
 
 def contact_connections(vehicle: str, bridge: str, point: int) -> tuple[Connection, ...]:
@@ -126,17 +143,29 @@ def contact_connections(vehicle: str, bridge: str, point: int) -> tuple[Connecti
     )
 
 
-def coupled_system(scenario: Scenario, road_file: str = "") -> System:
-    """The system of a scenario: the vehicle (initialized first, MODEL.md section 8)
-    and the bridge, the vehicle on contact point 1."""
-    vehicle = Instance("vehicle", VEHICLE_MODEL,
-                       model_parameters(VEHICLE_MODEL, scenario, road_file=road_file))
-    bridge = Instance("bridge", BRIDGE_MODEL, model_parameters(BRIDGE_MODEL, scenario))
-    return System((vehicle, bridge), contact_connections("vehicle", "bridge", 1))
+def coupled_system(scenario: Scenario, road_files: str | Sequence[str] = "") -> System:
+    """The system of a scenario: its vehicles (initialized first, MODEL.md section 8),
+    vehicle ``j`` on contact point ``j``, and the bridge with as many contact points.
+    ``road_files``: the road file each vehicle reads (one name: all of them)."""
+    fleet = scenario.fleet
+    files = [road_files] * len(fleet) if isinstance(road_files, str) else list(road_files)
+    if len(files) != len(fleet):
+        raise ValueError(f"{len(files)} road files for {len(fleet)} vehicles")
+    names = vehicle_names(scenario)
+    vehicles = tuple(
+        Instance(name, VEHICLE_MODEL, model_parameters(
+            VEHICLE_MODEL, vehicle_view(scenario, spec), road_file=file))
+        for name, spec, file in zip(names, fleet, files, strict=True)
+    )
+    bridge = Instance("bridge", bridge_model(len(fleet)),
+                      model_parameters(BRIDGE_MODEL, scenario))
+    connections = tuple(c for j, name in enumerate(names, start=1)
+                        for c in contact_connections(name, "bridge", j))
+    return System((*vehicles, bridge), connections)
 
 
 __all__ = [
     "BRIDGE_MODEL", "CONTACT_KINEMATICS", "CONTACT_LOAD", "Connection", "Instance",
-    "PARAMETERS", "System", "VEHICLE_MODEL", "bridge_model", "is_bridge_model", "contact_connections", "coupled_system",
-    "model_parameters",
+    "PARAMETERS", "System", "VEHICLE_MODEL", "bridge_model", "contact_connections",
+    "coupled_system", "is_bridge_model", "model_parameters", "vehicle_names", "vehicle_view",
 ]

@@ -35,7 +35,9 @@ PARAMETERS = (
     ("road_file", "", "", "CSV road profile x,z (m), read at initialization; empty: flat"),
     ("initial_state", "static", "", "static (equilibrium on the rigid road) or unloaded"),
     ("bridge_length", 25.0, "m", "the bridge spans x in [0, bridge_length]: springs there load it"),
+    ("direction", "left-to-right", "", "left-to-right (+x) or right-to-left (-x)"),
 )
+DIRECTIONS = {"left-to-right": 1, "right-to-left": -1}
 INPUTS = (
     ("contact.w", 0.0, "m", "bridge deflection at the contact centre"),
     ("contact.slope", 0.0, "", "bridge slope dw/dx at the contact centre"),
@@ -44,7 +46,7 @@ INPUTS = (
 )
 OUTPUTS = (
     ("contact.x", float, "m", "contact-centre position x_c"),
-    ("contact.v", float, "m/s", "contact-centre speed"),
+    ("contact.v", float, "m/s", "contact-centre velocity (signed: negative right to left)"),
     ("contact.Fz", float, "N", "vertical load on the bridge (its springs), >= 0 pushes down"),
     ("contact.My", float, "N.m", "moment of that load about the contact centre, sum Fz_i xi_i"),
     ("contact.Fx", float, "N", "horizontal force -sum f_i sin(theta_i) on the wheel (RNMST)"),
@@ -88,8 +90,11 @@ class VehicleTireSlave(CosimSlave):
             road = RoadProfile(resources["road_x"], resources["road_z"], resources["road_name"])
         elif p["road_file"]:
             road = read_road_csv(p["road_file"])
+        if p["direction"] not in DIRECTIONS:
+            raise ModelError(f"direction = {p['direction']!r} must be "
+                             f"{' or '.join(DIRECTIONS)}")
         self.vehicle = VehicleTire(car, Footprint(contact, road, p["bridge_length"]),
-                                   p["speed"], p["x_start"])
+                                   p["speed"], p["x_start"], DIRECTIONS[p["direction"]])
         self._initial_state = p["initial_state"]
         self._reach = 0.5 * contact.footprint_length  # 0 for NSST
         if road is None:
@@ -97,8 +102,9 @@ class VehicleTireSlave(CosimSlave):
         # The footprint's whole path must be on the profile, checked before the run
         # (MODEL.md section 5); without a stop time only the start is known.
         duration = 0.0 if self._stop_time is None else self._stop_time - self._start_time
-        x0, x1 = p["x_start"], p["x_start"] + p["speed"] * max(duration, 0.0)
-        road.require_covers(x0 - self._reach, x1 + self._reach)
+        x0 = p["x_start"]
+        x1 = x0 + self.vehicle.velocity * max(duration, 0.0)
+        road.require_covers(min(x0, x1) - self._reach, max(x0, x1) + self._reach)
         return {"road_x": road.x, "road_z": road.z, "road_name": road.name}
 
     def _outputs(self) -> dict[str, Any]:
@@ -106,7 +112,7 @@ class VehicleTireSlave(CosimSlave):
         o = vt.outputs
         (u_v, u_t), (v_v, v_t), (a_v, a_t) = vt.u.tolist(), vt.v.tolist(), vt.a.tolist()
         return {
-            "contact.x": vt.x_c, "contact.v": vt.speed, "contact.Fz": o.Fz_bridge,
+            "contact.x": vt.x_c, "contact.v": vt.velocity, "contact.Fz": o.Fz_bridge,
             "contact.My": o.My, "contact.Fx": o.Fx, "contact.stiffness": o.stiffness,
             "contact.n_active": o.n_active, "u_v": u_v, "v_v": v_v, "a_v": a_v,
             "u_t": u_t, "v_t": v_t, "a_t": a_t, "tire.Fz": o.Fz,
@@ -127,7 +133,7 @@ class VehicleTireSlave(CosimSlave):
         road = vt.footprint.road
         if road is not None:
             # Past the stop time checked at initialization the road may end.
-            x = vt.x_start + vt.speed * (vt.t + dt)
+            x = vt.x_start + vt.velocity * (vt.t + dt)
             slack = 1e-9 * max(1.0, abs(x))  # rounding of t, not a shorter road
             if x + self._reach > road.end + slack or x - self._reach < road.start - slack:
                 raise ModelError(

@@ -54,22 +54,23 @@ class Footprint:
         xs = x_c + self.contact.xi
         return (xs >= 0.0) & (xs <= self.bridge_length)
 
-    def roughness(self, x_c: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
-        """Road height under each spring and its rate ``v r'`` (springs' undeformed tips)."""
+    def roughness(self, x_c: float, velocity: float) -> tuple[np.ndarray, np.ndarray]:
+        """Road height under each spring and its rate ``V r'`` (springs' undeformed tips),
+        ``V`` the signed velocity of the contact centre (MODEL.md section 12)."""
         if self.road is None:
             return self._zero, self._zero
         # An implicit master repeats each step at the same position: sample once.
-        key = (x_c, speed)
+        key = (x_c, velocity)
         if self._sampled is not None and self._sampled[0] == key:
             return self._sampled[1]
         r, slope = self.road.sample(x_c + self.contact.xi)
-        value = (_frozen(r), _frozen(speed * slope))
+        value = (_frozen(r), _frozen(velocity * slope))
         self._sampled = (key, value)
         return value
 
-    def heights(self, x_c: float, speed: float, bridge: BridgeKinematics):
+    def heights(self, x_c: float, velocity: float, bridge: BridgeKinematics):
         """``h_i = r_i + w + slope xi_i`` (on the bridge only) and its total rate."""
-        r, r_rate = self.roughness(x_c, speed)
+        r, r_rate = self.roughness(x_c, velocity)
         xi = self.contact.xi
         first, last = x_c + xi[0], x_c + xi[-1]
         if first >= 0.0 and last <= self.bridge_length:
@@ -125,16 +126,21 @@ class VehicleTire:
         footprint: Footprint,
         speed: float,
         x_start: float = 0.0,
+        direction: int = 1,
     ):
         if not (np.isfinite(speed) and speed > 0):
             raise ModelError(f"speed must be > 0, got {speed!r}")
         if not np.isfinite(x_start):
             raise ModelError(f"x_start must be finite, got {x_start!r}")
+        if direction not in (1, -1):
+            raise ModelError(f"direction must be +1 or -1, got {direction!r}")
         self.car = car
         self.footprint = footprint
         self.contact = footprint.contact
         self.speed = float(speed)
         self.x_start = float(x_start)
+        # Signed: x_c = x_start + V t, and every rate of the contact uses V (MODEL.md 12).
+        self.velocity = float(direction) * self.speed
         self.M = car.mass
         self.C = car.damping
         self.K = car.stiffness
@@ -155,7 +161,7 @@ class VehicleTire:
     # -- state -----------------------------------------------------------------
     @property
     def x_c(self) -> float:
-        return self.x_start + self.speed * self.t
+        return self.x_start + self.velocity * self.t
 
     def get_state(self) -> dict:
         b = self.bridge
@@ -193,7 +199,7 @@ class VehicleTire:
         return self.contact.evaluate(u_t, v_t, h, h_rate)
 
     def _evaluate(self) -> VehicleOutputs:
-        h, h_rate, on = self.footprint.heights(self.x_c, self.speed, self.bridge)
+        h, h_rate, on = self.footprint.heights(self.x_c, self.velocity, self.bridge)
         forces = self.contact.forces(self.contact.prepare(h, h_rate), self.u[1], self.v[1])
         return self._outputs(forces, on)
 
@@ -252,7 +258,7 @@ class VehicleTire:
         self.bridge = bridge or BridgeKinematics()
         self.v = np.zeros(2)
         if initial_state == "static":
-            h, _, _ = self.footprint.heights(self.x_c, self.speed, self.bridge)
+            h, _, _ = self.footprint.heights(self.x_c, self.velocity, self.bridge)
             u_t = self.static_wheel(h)
             self.u = np.array([self.car.static_body(u_t), u_t])
         elif initial_state == "unloaded":
@@ -310,8 +316,8 @@ class VehicleTire:
         if dt != clock_dt:
             t0, clock_dt, k = self.t, dt, 0
         t_new = t0 + (k + 1) * dt
-        x_new = self.x_start + self.speed * t_new
-        h, h_rate, on = self.footprint.heights(x_new, self.speed, bridge)
+        x_new = self.x_start + self.velocity * t_new
+        h, h_rate, on = self.footprint.heights(x_new, self.velocity, bridge)
         road = self.contact.prepare(h, h_rate)
         (un0, un1), (vn0, vn1), (an0, an1) = self.u.tolist(), self.v.tolist(), self.a.tolist()
         # Newmark history: step-end v = c0 u + hv, a = a0 u + ha (common/newmark.py).

@@ -16,6 +16,8 @@ iteration that reaches the solution of the law's closed graph (docs/MODEL.md,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from scipy.linalg import lapack
 
@@ -23,9 +25,17 @@ from cbv_cosim.bridge.beam import ModalBeam
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.common.newmark import Newmark
 from cbv_cosim.results import Results
+from cbv_cosim.results.data import BRIDGE_COLUMNS, VEHICLE_COLUMNS, vehicle_column
+from cbv_cosim.roughness import per_vehicle
 from cbv_cosim.scenario import Scenario
 from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
-from cbv_cosim.system import System, coupled_system
+from cbv_cosim.system import (
+    VEHICLE_MODEL,
+    System,
+    coupled_system,
+    is_bridge_model,
+    vehicle_names,
+)
 from cbv_cosim.vehicle_tire.contact import make_contact
 from cbv_cosim.vehicle_tire.quarter_car import QuarterCar
 from cbv_cosim.vehicle_tire.road import RoadProfile
@@ -39,52 +49,79 @@ BLOCK_TOL = 1e-13
 BLOCK_MAX_ITER = 300
 
 
-def build_models(system: System, road: RoadProfile | None):
-    """The physics objects of a coupled system: quarter car, footprint, beam, from
-    the parameters its FMU instances would be given (one source for both solvers)."""
-    v = system.instance("vehicle").parameters
-    b = system.instance("bridge").parameters
-    car = QuarterCar(m_v=v["m_v"], m_t=v["m_t"], k_s=v["k_s"], c_s=v["c_s"], g=v["g"])
-    contact = make_contact(v["tire_model"], v["k_t"], v["c_t"], v["n_springs"],
-                           v["footprint_length"], v["spring_exponent"], v["tire_radius"])
+class Wheel:
+    """One vehicle of the monolithic system: its quarter car on its footprint, and
+    where its two DOFs ``[u_v, u_t]`` sit in the system's unknowns."""
+
+    def __init__(self, index: int, car: QuarterCar, footprint: Footprint, velocity: float,
+                 x_start: float, initial_state: str):
+        self.index = index
+        self.dofs = (2 * index, 2 * index + 1)  # body, wheel
+        self.car, self.footprint, self.contact = car, footprint, footprint.contact
+        self.velocity, self.x_start = float(velocity), float(x_start)
+        self.speed = abs(self.velocity)
+        self.initial_state = initial_state
+        self.vehicle = VehicleTire(car, footprint, self.speed, self.x_start,
+                                   1 if self.velocity > 0 else -1)
+
+    def x_c(self, t: float) -> float:
+        return self.x_start + self.velocity * t
+
+
+def build_models(system: System, roads) -> tuple[list[Wheel], ModalBeam]:
+    """The physics objects of a coupled system: each vehicle's quarter car and
+    footprint, and the beam, from the parameters its FMU instances would be given
+    (one source for both solvers). ``roads``: the road of each vehicle, in order."""
+    bridge = next(i for i in system if is_bridge_model(i.model))
+    b = bridge.parameters
     beam = ModalBeam(b["length"], b["E"], b["I"], b["A"], b["rho"], b["n_modes"],
                      b["damping_ratio"])
-    return car, Footprint(contact, road, v["bridge_length"]), beam
+    vehicles = [i for i in system if i.model == VEHICLE_MODEL]
+    wheels = []
+    for j, (instance, road) in enumerate(zip(vehicles, roads, strict=True)):
+        v = instance.parameters
+        car = QuarterCar(m_v=v["m_v"], m_t=v["m_t"], k_s=v["k_s"], c_s=v["c_s"], g=v["g"])
+        contact = make_contact(v["tire_model"], v["k_t"], v["c_t"], v["n_springs"],
+                               v["footprint_length"], v["spring_exponent"], v["tire_radius"])
+        sign = -1.0 if v["direction"] == "right-to-left" else 1.0
+        wheels.append(Wheel(j, car, Footprint(contact, road, v["bridge_length"]),
+                            sign * v["speed"], v["x_start"], v["initial_state"]))
+    return wheels, beam
 
 
 class NewmarkSystem:
-    """The monolithic system's matrices: vehicle DOFs ``[u_v, u_t]``, then the modal
-    coordinates ``q``."""
+    """The monolithic system's matrices: each vehicle's DOFs ``[u_v, u_t]`` in turn,
+    then the modal coordinates ``q`` (from index ``nv``)."""
 
-    def __init__(self, car: QuarterCar, footprint: Footprint, beam: ModalBeam, speed: float,
-                 x_start: float, patch: str = "linear"):
+    def __init__(self, wheels: list[Wheel], beam: ModalBeam, patch: str = "linear"):
         if patch not in ("linear", "exact"):
             raise ValueError(f"patch must be 'linear' or 'exact', got {patch!r}")
-        self.car, self.footprint, self.beam = car, footprint, beam
-        self.contact = footprint.contact
-        self.speed, self.x_start, self.patch = float(speed), float(x_start), patch
+        self.wheels, self.beam, self.patch = wheels, beam, patch
         m = beam.n_modes
-        n = 2 + m
+        self.nv = nv = 2 * len(wheels)
+        n = nv + m
         self.M = np.zeros((n, n))
         self.C = np.zeros((n, n))
         self.K = np.zeros((n, n))
-        self.M[:2, :2], self.C[:2, :2], self.K[:2, :2] = car.mass, car.damping, car.stiffness
-        idx = np.arange(2, n)
+        self.Fg = np.zeros(n)
+        for w in wheels:
+            d = slice(w.dofs[0], w.dofs[1] + 1)
+            self.M[d, d], self.C[d, d], self.K[d, d] = w.car.mass, w.car.damping, w.car.stiffness
+            self.Fg[d] = w.car.gravity
+        idx = np.arange(nv, n)
         self.M[idx, idx] = beam.modal_mass
         self.C[idx, idx] = beam.modal_damping
         self.K[idx, idx] = beam.modal_stiffness
-        self.Fg = np.zeros(n)
-        self.Fg[:2] = car.gravity
 
-    def patch_matrices(self, x_c: float) -> tuple[np.ndarray, np.ndarray]:
+    def patch_matrices(self, wheel: Wheel, x_c: float) -> tuple[np.ndarray, np.ndarray]:
         """``P = dh_i/dq`` and ``Pd = dh_i'/dq`` (the convective part) at contact ``x_c``.
 
         Linear patch: ``h_i = w(x_c) + w'(x_c) xi_i`` on the bridge (MODEL.md
         section 8); exact: ``h_i = w(x_c + xi_i)``. In both ``dh_i'/dq' = P``.
         """
-        xi = self.contact.xi
-        on = self.footprint.on_bridge(x_c)[:, None]
-        v = self.speed
+        xi = wheel.contact.xi
+        on = wheel.footprint.on_bridge(x_c)[:, None]
+        v = wheel.velocity
         if self.patch == "linear":
             phi, dphi, ddphi = self.beam.shapes(x_c)
             P = on * (phi + xi[:, None] * dphi)
@@ -106,66 +143,81 @@ def _newton_cycles(du: np.ndarray, du_prev: np.ndarray | None) -> bool:
 
 
 class _BlockStep:
-    """One step solved by blocks, vehicle then bridge, on the linear patch (MODEL.md
+    """One step solved by blocks, vehicles then bridge, on the linear patch (MODEL.md
     section 8): the fallback where Newton cycles across a touchdown jump.
 
     The vehicle block is :meth:`VehicleTire.step` itself, the safeguarded scalar solve
     that takes the closed graph of the spring law where it jumps, against the bridge
     kinematics at the contact centre of the current modal iterate (the four values
-    the co-simulation exchanges). The bridge block is the exact solve of the
-    decoupled modal rows under the resulting ``(Fz_bridge, My)``. It is the Gauss-
-    Seidel fixed point of an implicit co-simulation step, relaxed by a fixed
-    ``omega = 1/(1 + rho)``: ``rho`` bounds the loop gain, the wheel's dynamic
-    stiffness ``S`` (the most the vehicle can answer a road displacement with, when
-    a touching spring pins the wheel to the road) plus four times the tire's tangent
-    stiffness (the springs around it), times the largest modal compliance under a
-    spring. The vehicle's answer is monotone and the bridge's compliance symmetric
-    positive, so (up to the small convective terms of the rates) the block map's
-    gain lies in ``[-rho_true, 0]``; the relaxed map then contracts for any
+    the co-simulation exchanges), for every vehicle in turn. The bridge block is the
+    exact solve of the decoupled modal rows under the resulting ``(Fz_bridge, My)``
+    of all vehicles. It is the Gauss-Seidel fixed point of an implicit co-simulation
+    step, relaxed by a fixed ``omega = 1/(1 + rho)``: ``rho`` bounds the loop gain,
+    summed over the vehicles: each wheel's dynamic stiffness ``S`` (the most the
+    vehicle can answer a road displacement with, when a touching spring pins the
+    wheel to the road) plus four times the tire's tangent stiffness (the springs
+    around it), times the largest modal compliance under one of its springs. The
+    vehicles' answers are monotone and the bridge's compliance symmetric positive,
+    so (up to the small convective terms of the rates) the block map's gain lies in
+    ``[-rho_true, 0]``; the relaxed map then contracts for any
     ``rho_true < 2 rho + 1``, without a line search or a Jacobian. Its fixed point is
     the step's closed-graph solution, unique because the system is monotone.
     """
 
-    def __init__(self, vehicle: VehicleTire, system: NewmarkSystem, A: np.ndarray, dt: float):
-        self.vehicle, self.system, self.dt = vehicle, system, dt
-        self.A_q = np.diag(A)[2:].copy()
-        self.S = vehicle.wheel_stiffness(dt)
+    def __init__(self, system: NewmarkSystem, A: np.ndarray, dt: float):
+        self.system, self.dt = system, dt
+        self.nv = system.nv
+        self.A_q = np.diag(A)[self.nv:].copy()
+        self.S = [w.vehicle.wheel_stiffness(dt) for w in system.wheels]
         self.c0 = Newmark(dt).c0
 
-    def solve(self, i: int, x_c: float, U, V, Acc, hv: np.ndarray, b: np.ndarray,
-              q: np.ndarray, P: np.ndarray, tangent: float):
-        """The step-end ``u`` (vehicle then modes), the vehicle's outputs and the
-        number of block iterations; ``q`` starts the iteration, ``tangent`` is the tire's
-        tangent stiffness ``-dFz/du_t - c0 dFz/dv_t`` near the solution."""
-        vehicle, dt, c0 = self.vehicle, self.dt, self.c0
+    def solve(self, i: int, U, V, Acc, hv: np.ndarray, b: np.ndarray, q: np.ndarray,
+              patches: list, tangents: list[float]):
+        """The step-end ``u`` (vehicles then modes), each vehicle's outputs and the
+        number of block iterations; ``q`` starts the iteration, ``patches`` holds each
+        vehicle's ``(x_c, P)``, ``tangents`` each tire's tangent stiffness
+        ``-dFz/du_t - c0 dFz/dv_t`` near the solution."""
+        dt, c0, nv, beam = self.dt, self.c0, self.nv, self.system.beam
         t = i * dt
-        vehicle.set_state({
-            "t": (i - 1) * dt, "clock": (0.0, dt, i - 1),  # t_new = i dt, as here
-            "u": U[:2], "v": V[:2], "a": Acc[:2], "bridge": (0.0, 0.0, 0.0, 0.0),
-            "outputs": None,
-        })
-        start = vehicle.get_state()
-        phi, dphi, ddphi = self.system.beam.shapes(x_c)
-        speed = self.system.speed
-        b_q, hv_q, A_q = b[2:], hv[2:], self.A_q
-        compliance = float(np.max((P * P) @ (1.0 / A_q))) if P.any() else 0.0
-        omega = 1.0 / (1.0 + (self.S + 4.0 * tangent) * compliance)
+        wheels = self.system.wheels
+        starts, shapes = [], []
+        for w, (x_c, _) in zip(wheels, patches, strict=True):
+            body, wheel = w.dofs
+            w.vehicle.set_state({
+                "t": (i - 1) * dt, "clock": (0.0, dt, i - 1),  # t_new = i dt, as here
+                "u": U[body:wheel + 1], "v": V[body:wheel + 1], "a": Acc[body:wheel + 1],
+                "bridge": (0.0, 0.0, 0.0, 0.0), "outputs": None,
+            })
+            starts.append(w.vehicle.get_state())
+            shapes.append(beam.shapes(x_c))
+        b_q, hv_q, A_q = b[nv:], hv[nv:], self.A_q
+        rho = 0.0
+        for S, tangent, (_, P) in zip(self.S, tangents, patches, strict=True):
+            compliance = float(np.max((P * P) @ (1.0 / A_q))) if P.any() else 0.0
+            rho += (S + 4.0 * tangent) * compliance
+        omega = 1.0 / (1.0 + rho)
         for k in range(1, BLOCK_MAX_ITER + 1):
             q_rate = c0 * q + hv_q
-            slope = float(dphi @ q)
-            kinematics = BridgeKinematics(
-                w=float(phi @ q), slope=slope,
-                w_rate=float(phi @ q_rate) + speed * slope,
-                slope_rate=float(dphi @ q_rate) + speed * float(ddphi @ q),
-            )
-            if k > 1:
-                vehicle.set_state(start)
-            out = vehicle.step(dt, kinematics)
-            q_new = (b_q - phi * out.Fz_bridge - dphi * out.My) / A_q
+            q_new = b_q
+            outs = []
+            for w, start, (phi, dphi, ddphi) in zip(wheels, starts, shapes, strict=True):
+                velocity = w.velocity
+                slope = float(dphi @ q)
+                kinematics = BridgeKinematics(
+                    w=float(phi @ q), slope=slope,
+                    w_rate=float(phi @ q_rate) + velocity * slope,
+                    slope_rate=float(dphi @ q_rate) + velocity * float(ddphi @ q),
+                )
+                if k > 1:
+                    w.vehicle.set_state(start)
+                out = w.vehicle.step(dt, kinematics)
+                outs.append(out)
+                q_new = q_new - phi * out.Fz_bridge - dphi * out.My
+            q_new = q_new / A_q
             change = float(np.max(np.abs(q_new - q)))
             if change <= BLOCK_TOL * float(np.max(np.abs(q_new))):
-                # The bridge rows hold exactly under the load the vehicle reports.
-                return np.concatenate((vehicle.u, q_new)), out, k
+                # The bridge rows hold exactly under the load the vehicles report.
+                return np.concatenate((*(w.vehicle.u for w in wheels), q_new)), outs, k
             q = q + omega * (q_new - q)
         raise ConvergenceError(
             f"monolithic block iteration at a touchdown did not converge at t = {t:.9g} s "
@@ -185,6 +237,12 @@ def _outputs_row(out: VehicleOutputs) -> tuple:
             out.spring_forces)
 
 
+# The columns of one vehicle among several, each prefixed by its name (v1.u_v, ...).
+_WHEEL_COLUMNS = ("x", "u_v", "v_v", "a_v", "u_t", "v_t", "a_t", "Fz", "Fx", "My",
+                  "contact_stiffness", "n_active", "Fz_bridge", "w_contact")
+assert _WHEEL_COLUMNS == VEHICLE_COLUMNS  # noqa: S101 (the results' own order)
+
+
 class MonolithicStepper(Stepper):
     """One Newmark step of the whole system, by Newton on the full Jacobian.
 
@@ -196,87 +254,103 @@ class MonolithicStepper(Stepper):
     converge.
     """
 
-    columns = (
-        "t", "x", "u_v", "v_v", "a_v", "u_t", "v_t", "a_t", "w_mid", "v_mid", "a_mid",
-        "Fz", "Fx", "My", "contact_stiffness", "n_active", "Fz_bridge", "w_contact",
-        "newton_iterations",
-    )
     iterations = "newton"
 
-    def __init__(self, scenario: Scenario, road: RoadProfile | None):
+    def __init__(self, scenario: Scenario, roads):
         sim = scenario.simulation
         self.patch, self.dt = sim.patch, sim.dt
         system = coupled_system(scenario)
-        v = system.instance("vehicle").parameters
-        self.speed, self.x_start = v["speed"], v["x_start"]
-        self.initial_state = v["initial_state"]
-        car, self.footprint, self.beam = build_models(system, road)
-        self.contact = self.footprint.contact
-        self.system = NewmarkSystem(car, self.footprint, self.beam, self.speed, self.x_start,
-                                    self.patch)
+        self.wheels, self.beam = build_models(system, per_vehicle(scenario, roads))
+        self.single = len(self.wheels) == 1
+        if self.single:
+            self.columns = (
+                "t", "x", "u_v", "v_v", "a_v", "u_t", "v_t", "a_t", "w_mid", "v_mid", "a_mid",
+                "Fz", "Fx", "My", "contact_stiffness", "n_active", "Fz_bridge", "w_contact",
+                "newton_iterations",
+            )
+        else:
+            self.columns = ("t", *BRIDGE_COLUMNS, *(
+                vehicle_column(name, c) for name in vehicle_names(scenario)
+                for c in _WHEEL_COLUMNS), "newton_iterations")
+        self.system = NewmarkSystem(self.wheels, self.beam, self.patch)
         self.nm = Newmark(self.dt)
         sys_ = self.system
         self.A = self.nm.a0 * sys_.M + self.nm.c0 * sys_.C + sys_.K
-        self.vehicle = VehicleTire(car, self.footprint, self.speed, self.x_start)
-        self.block = _BlockStep(self.vehicle, sys_, self.A, self.dt) if self.patch == "linear" \
-            else None
+        self.block = _BlockStep(sys_, self.A, self.dt) if self.patch == "linear" else None
         self.fallback_steps = 0
-        m = self.beam.n_modes
+        m, nv = self.beam.n_modes, sys_.nv
         # Sensor and contact-centre readings in one product per step.
-        self.probe = np.zeros((2 + m, 2))
-        self.probe[2:, 0] = self.beam.shapes(system.instance("bridge").parameters["sensor.x"])[0]
-        self.spring_forces = np.zeros((scenario.n_steps + 1, self.contact.n))
+        self.probe = np.zeros((nv + m, 1 + len(self.wheels)))
+        bridge = next(i for i in system if is_bridge_model(i.model))
+        self.probe[nv:, 0] = self.beam.shapes(bridge.parameters["sensor.x"])[0]
+        first = self.wheels[0].contact
+        self.spring_forces = np.zeros((scenario.n_steps + 1, first.n))
 
     def initialize(self) -> None:
-        """MODEL.md section 7: the vehicle as the VehicleTire subsystem sets it up, the
-        bridge at rest with the accelerations of the initial load."""
-        vehicle, footprint, contact = self.vehicle, self.footprint, self.contact
-        m = self.beam.n_modes
-        vehicle.initialize(self.initial_state)
-        self.U, self.V, self.Acc = np.zeros(2 + m), np.zeros(2 + m), np.zeros(2 + m)
-        self.U[:2], self.V[:2], self.Acc[:2] = vehicle.u, vehicle.v, vehicle.a
-        x_start, speed = self.x_start, self.speed
-        r, r_rate = footprint.roughness(x_start, speed)
-        P, Pd = self.system.patch_matrices(x_start)
-        forces = contact.evaluate(self.U[1], self.V[1], r + P @ self.U[2:],
-                                  r_rate + P @ self.V[2:] + Pd @ self.U[2:])
-        self.Acc[2:] = -(P.T @ forces.Fz_i) / self.beam.modal_mass
-        self.x_c = x_start
-        self.row = _contact_row(forces, footprint.on_bridge(x_start), footprint)
+        """MODEL.md sections 7 and 12: each vehicle as the VehicleTire subsystem sets it
+        up, the bridge at rest with the accelerations of all initial loads."""
+        m, nv = self.beam.n_modes, self.system.nv
+        self.U, self.V, self.Acc = np.zeros(nv + m), np.zeros(nv + m), np.zeros(nv + m)
+        rows, x_cs = [], []
+        load = np.zeros(m)
+        for w in self.wheels:
+            vehicle = w.vehicle
+            vehicle.initialize(w.initial_state)
+            d = slice(w.dofs[0], w.dofs[1] + 1)
+            self.U[d], self.V[d], self.Acc[d] = vehicle.u, vehicle.v, vehicle.a
+            x_start, velocity = w.x_start, w.velocity
+            r, r_rate = w.footprint.roughness(x_start, velocity)
+            P, Pd = self.system.patch_matrices(w, x_start)
+            forces = w.contact.evaluate(self.U[w.dofs[1]], self.V[w.dofs[1]],
+                                        r + P @ self.U[nv:],
+                                        r_rate + P @ self.V[nv:] + Pd @ self.U[nv:])
+            load = load - P.T @ forces.Fz_i
+            rows.append(_contact_row(forces, w.footprint.on_bridge(x_start), w.footprint))
+            x_cs.append(x_start)
+        self.Acc[nv:] = load / self.beam.modal_mass
+        self.x_cs, self.rows = x_cs, rows
         self.it = 0
 
     def step(self, n: int) -> int:
         i = n + 1
-        dt, nm, system, contact, footprint = self.dt, self.nm, self.system, self.contact, \
-            self.footprint
-        c0, A = nm.c0, self.A
+        dt, nm, system = self.dt, self.nm, self.system
+        c0, A, nv = nm.c0, self.A, system.nv
         M, C, Fg = system.M, system.C, system.Fg
         U, V, Acc = self.U, self.V, self.Acc
         t = i * dt
-        x_c = self.x_start + self.speed * t
-        r, r_rate = footprint.roughness(x_c, self.speed)
-        P, Pd = system.patch_matrices(x_c)
-        PT = P.T
+        wheels = self.wheels
+        # Per vehicle: contact centre, roughness, patch and whether it touches the span.
+        setup = []
+        for w in wheels:
+            x_c = w.x_start + w.velocity * t
+            r, r_rate = w.footprint.roughness(x_c, w.velocity)
+            P, Pd = system.patch_matrices(w, x_c)
+            setup.append((w, x_c, r, r_rate, P, Pd, P.T, bool(P.any() or Pd.any())))
         hv, ha = nm.history(U, V, Acc)
         b = Fg - M @ ha - C @ hv
         u = U.copy()
         du = du_prev = None
-        tangent = 0.0
+        tangents = [0.0] * len(wheels)
         for it in range(1, NEWTON_MAX_ITER + 1):  # noqa: B007 (read after the loop)
-            q = u[2:]
+            q = u[nv:]
             v_all = c0 * u + hv
-            h = r + P @ q
-            h_rate = r_rate + P @ v_all[2:] + Pd @ q
-            forces = contact.evaluate(u[1], v_all[1], h, h_rate)
             R = A @ u - b
-            R[1] -= forces.Fz
-            R[2:] += PT @ forces.Fz_i
-            g = forces.kz + c0 * forces.cz
             J = A.copy()
-            J[1, 1] += forces.stiffness + c0 * forces.damping
-            J[1, 2:] -= g @ P + forces.cz @ Pd
-            J[2:, 1] -= PT @ g
-            J[2:, 2:] += PT @ (g[:, None] * P + forces.cz[:, None] * Pd)
+            all_forces = []
+            for w, _, r, r_rate, P, Pd, PT, coupled in setup:
+                iw = w.dofs[1]
+                h = r + P @ q
+                h_rate = r_rate + P @ v_all[nv:] + Pd @ q
+                forces = w.contact.evaluate(u[iw], v_all[iw], h, h_rate)
+                all_forces.append(forces)
+                R[iw] -= forces.Fz
+                J[iw, iw] += forces.stiffness + c0 * forces.damping
+                if coupled:
+                    g = forces.kz + c0 * forces.cz
+                    R[nv:] += PT @ forces.Fz_i
+                    J[iw, nv:] -= g @ P + forces.cz @ Pd
+                    J[nv:, iw] -= PT @ g
+                    J[nv:, nv:] += PT @ (g[:, None] * P + forces.cz[:, None] * Pd)
             du_prev = du
             # LAPACK directly: at 7x7 the wrapper of np.linalg.solve costs more than the solve.
             _, _, du, info = lapack.dgesv(J, -R, overwrite_a=1, overwrite_b=1)
@@ -287,38 +361,58 @@ class MonolithicStepper(Stepper):
             # Never the start value itself: a step whose whole increment is below the
             # tolerance would otherwise be dropped, freezing the state (small dt).
             if it > 1 and np.max(np.abs(du)) <= NEWTON_TOL:
-                row = _contact_row(forces, footprint.on_bridge(x_c), footprint)
+                rows = [_contact_row(f, w.footprint.on_bridge(x_c), w.footprint)
+                        for f, (w, x_c, *_) in zip(all_forces, setup, strict=True)]
                 break
             u += du
             if it > NEWTON_MAX_ITER - 2:  # the last two iterates: both sides of a cycle
-                tangent = max(tangent, forces.stiffness + c0 * forces.damping)
+                tangents = [max(tg, f.stiffness + c0 * f.damping)
+                            for tg, f in zip(tangents, all_forces, strict=True)]
         else:
             if self.block is None or not _newton_cycles(du, du_prev):
                 raise ConvergenceError(
                     f"monolithic Newton iteration did not converge at t = {t:.9g} s "
                     f"(last correction {np.max(np.abs(du)):.3g} m)", t
                 )
-            u, out, block_iters = self.block.solve(i, x_c, U, V, Acc, hv, b, u[2:], P, tangent)
-            row = _outputs_row(out)
+            patches = [(x_c, P) for _, x_c, _, _, P, *_ in setup]
+            u, outs, block_iters = self.block.solve(i, U, V, Acc, hv, b, u[nv:], patches,
+                                                    tangents)
+            rows = [_outputs_row(out) for out in outs]
             it += block_iters
             self.fallback_steps += 1
         self.V, self.Acc = nm.rates(u, U, V, Acc)
         self.U = u
         if not np.all(np.isfinite(u)):
             raise ConvergenceError(f"non-finite state at t = {t:.9g} s", t)
-        self.x_c, self.row, self.it = x_c, row, it
+        self.x_cs = [x_c for _, x_c, *_ in setup]
+        self.rows, self.it = rows, it
         return it
 
     def record(self, n: int, row: np.ndarray) -> None:
-        probe, U = self.probe, self.U
-        probe[2:, 1] = self.beam.shapes(self.x_c)[0]
-        w_mid, w_contact = U @ probe
-        Fz, Fx, My, stiffness, n_active, Fz_bridge, f = self.row
-        row[:] = (
-            n * self.dt, self.x_c, U[0], self.V[0], self.Acc[0], U[1], self.V[1], self.Acc[1],
-            w_mid, self.V @ probe[:, 0], self.Acc @ probe[:, 0],
-            Fz, Fx, My, stiffness, n_active, Fz_bridge, w_contact, self.it,
-        )
+        probe, U, V, Acc = self.probe, self.U, self.V, self.Acc
+        nv = self.system.nv
+        for j, x_c in enumerate(self.x_cs, start=1):
+            probe[nv:, j] = self.beam.shapes(x_c)[0]
+        readings = U @ probe
+        w_mid = readings[0]
+        if self.single:
+            Fz, Fx, My, stiffness, n_active, Fz_bridge, f = self.rows[0]
+            row[:] = (
+                n * self.dt, self.x_cs[0], U[0], V[0], Acc[0], U[1], V[1], Acc[1],
+                w_mid, V @ probe[:, 0], Acc @ probe[:, 0],
+                Fz, Fx, My, stiffness, n_active, Fz_bridge, readings[1], self.it,
+            )
+        else:
+            values = [n * self.dt, w_mid, V @ probe[:, 0], Acc @ probe[:, 0]]
+            for j, (w, x_c, contact) in enumerate(zip(self.wheels, self.x_cs, self.rows,
+                                                      strict=True), start=1):
+                body, wheel = w.dofs
+                Fz, Fx, My, stiffness, n_active, Fz_bridge, f = contact
+                values += (x_c, U[body], V[body], Acc[body], U[wheel], V[wheel], Acc[wheel],
+                           Fz, Fx, My, stiffness, n_active, Fz_bridge, readings[j])
+            values.append(self.it)
+            row[:] = values
+            f = self.rows[0][-1]
         self.spring_forces[n] = f
 
     def statistics(self, iterations: np.ndarray) -> dict:
@@ -326,16 +420,20 @@ class MonolithicStepper(Stepper):
                 "fallback_steps": self.fallback_steps}
 
     def extras(self) -> dict:
-        return {"spring_offsets": self.contact.xi.copy(), "spring_forces": self.spring_forces}
+        # Vehicle 1's springs (the only vehicle's in the one-vehicle form).
+        return {"spring_offsets": self.wheels[0].contact.xi.copy(),
+                "spring_forces": self.spring_forces}
 
 
 def solve_monolithic(
     scenario: Scenario,
-    road: RoadProfile | None,
+    road: RoadProfile | None | Sequence[RoadProfile | None],
     progress: Progress | None = None,
 ) -> Results:
-    """Run a scenario through the monolithic Newmark/Newton solver (:class:`MonolithicStepper`)."""
-    results = integrate(MonolithicStepper(scenario, road), scenario, progress)
-    if road is not None:
-        results.road_x, results.road_z = road.x, road.z
+    """Run a scenario through the monolithic Newmark/Newton solver
+    (:class:`MonolithicStepper`); ``road``: the road profile, or one per vehicle."""
+    roads = per_vehicle(scenario, road)
+    results = integrate(MonolithicStepper(scenario, roads), scenario, progress)
+    if roads[0] is not None:
+        results.road_x, results.road_z = roads[0].x, roads[0].z
     return results

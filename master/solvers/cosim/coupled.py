@@ -9,7 +9,7 @@ import numpy as np
 
 from cbv_cosim.errors import RunError
 from cbv_cosim.solvers.cosim.fmu_runner import FmuRunner
-from cbv_cosim.system import System
+from cbv_cosim.system import Connection, System
 
 
 class CouplingError(RunError):
@@ -39,6 +39,19 @@ class Coupled:
         self._stepping = {i.name: (runners[i.name], self._inputs[i.name], self._outputs[i.name])
                           for i in system}
         self._ordered = tuple(runners[i.name] for i in system)
+        # The coupling vector y: every instance's coupled outputs, in system order; each
+        # instance's inputs are read from it by index (its connections' sources).
+        self.slots: dict[str, slice] = {}
+        where: dict[Connection, int] = {}
+        start = 0
+        for instance in system:
+            out = system.outputs(instance.name)
+            self.slots[instance.name] = slice(start, start + len(out))
+            where.update({c: start + k for k, c in enumerate(out)})
+            start += len(out)
+        self.size_all = start
+        self.gather = {i.name: np.array([where[c] for c in system.inputs(i.name)], dtype=np.intp)
+                       for i in system}
 
     def size(self, name: str) -> int:
         """How many coupling outputs instance ``name`` has."""
@@ -46,6 +59,19 @@ class Coupled:
 
     def outputs(self, name: str) -> np.ndarray:
         return self.runners[name].read(self._outputs[name])
+
+    def all_outputs(self) -> np.ndarray:
+        """The coupling vector ``y`` as the instances' outputs are now."""
+        return np.concatenate([self.outputs(i.name) for i in self.system])
+
+    def indices(self, names) -> np.ndarray:
+        """The positions in ``y`` of the outputs of the instances ``names``, in order."""
+        return np.concatenate([np.arange(self.slots[n].start, self.slots[n].stop)
+                               for n in names]).astype(np.intp)
+
+    def step_from(self, name: str, t: float, dt: float, y: np.ndarray) -> np.ndarray:
+        """:meth:`step` with the inputs of ``name`` read from the coupling vector ``y``."""
+        return self.step(name, t, dt, y[self.gather[name]])
 
     def step(self, name: str, t: float, dt: float, inputs: np.ndarray) -> np.ndarray:
         """Set the inputs of ``name``, advance it from ``t`` by ``dt``; its outputs."""

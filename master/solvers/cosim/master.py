@@ -24,13 +24,21 @@ from cbv_cosim.errors import InputError
 from cbv_cosim.fmu_build.cache import ensure_fmus
 from cbv_cosim.interrupts import check_interrupted, deferred_signals
 from cbv_cosim.results import Results
+from cbv_cosim.results.data import vehicle_column
+from cbv_cosim.roughness import per_vehicle
 from cbv_cosim.scenario import Scenario
 from cbv_cosim.solvers.cosim.accelerations import make_acceleration
 from cbv_cosim.solvers.cosim.coupled import Coupled, CouplingError
 from cbv_cosim.solvers.cosim.fmu_runner import FMICallException, FMUError, FmuRunner
 from cbv_cosim.solvers.cosim.schemes import make_scheme
 from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
-from cbv_cosim.system import BRIDGE_MODEL, VEHICLE_MODEL, System, coupled_system
+from cbv_cosim.system import (
+    BRIDGE_MODEL,
+    VEHICLE_MODEL,
+    System,
+    coupled_system,
+    is_bridge_model,
+)
 from cbv_cosim.vehicle_tire.road import RoadProfile, write_road_csv
 
 # Recorded outputs of each model and the result columns they become (CONTRACT.md).
@@ -44,6 +52,24 @@ RECORD = {
                    "contact[1].w": "w_contact"},
 }
 RECORD_INTEGERS = {VEHICLE_MODEL: {"contact.n_active": "n_active"}, BRIDGE_MODEL: {}}
+
+
+def _records(system: System, instance) -> tuple[dict[str, str], dict[str, str]]:
+    """The Real and Integer outputs recorded from ``instance`` and their columns: as
+    RECORD for one vehicle; with several (MODEL.md section 12) each vehicle's columns
+    carry its name (``v2.u_v``) and the bridge's ``contact[j].w`` is ``vj.w_contact``."""
+    vehicles = [i.name for i in system if i.model == VEHICLE_MODEL]
+    model = BRIDGE_MODEL if is_bridge_model(instance.model) else instance.model
+    reals, integers = dict(RECORD[model]), dict(RECORD_INTEGERS[model])
+    if len(vehicles) == 1:
+        return reals, integers
+    if model == BRIDGE_MODEL:
+        reals = {k: v for k, v in reals.items() if not k.startswith("contact[")}
+        reals.update({f"contact[{j}].w": vehicle_column(name, "w_contact")
+                      for j, name in enumerate(vehicles, start=1)})
+        return reals, integers
+    return ({k: vehicle_column(instance.name, v) for k, v in reals.items()},
+            {k: vehicle_column(instance.name, v) for k, v in integers.items()})
 
 
 class CosimStepper(Stepper):
@@ -67,7 +93,7 @@ class CosimStepper(Stepper):
         columns = ["t"]
         for instance in coupled.system:
             runner = coupled.runners[instance.name]
-            reals, integers = RECORD[instance.model], RECORD_INTEGERS[instance.model]
+            reals, integers = _records(coupled.system, instance)
             self._reads.append((runner, runner.signals(list(reals)),
                                 runner.integer_signals(list(integers)) if integers else None))
             columns += [*reals.values(), *integers.values()]
@@ -153,17 +179,26 @@ def solve_cosim(
     fmu_dir: str | Path | None = None,
 ) -> Results:
     """Run a scenario through its FMUs with the scenario's coupling settings."""
+    contacts = len(scenario.fleet)
     if fmu_dir is None:
-        fmu_dir = ensure_fmus(None)
+        fmu_dir = ensure_fmus(None, contacts=contacts)
     else:
         # FMUs the caller chose are used as they are, never rebuilt over.
         fmu_dir = Path(fmu_dir)
+    roads = per_vehicle(scenario, road)
     with tempfile.TemporaryDirectory(prefix="cbv-run-") as work:
-        road_file = ""
-        if road is not None and scenario.road.type != "flat":
-            road_file = str(Path(work) / "road.csv")
-            write_road_csv(road_file, road.x, road.z)
-        system = coupled_system(scenario, road_file)
+        # One file per lane: vehicles on the same road read the same file.
+        files: dict[int, str] = {}
+        road_files = []
+        for spec, profile in zip(scenario.fleet, roads, strict=True):
+            if profile is None or scenario.road_of(spec).type == "flat":
+                road_files.append("")
+                continue
+            if id(profile) not in files:
+                files[id(profile)] = str(Path(work) / f"road{len(files) or ''}.csv")
+                write_road_csv(files[id(profile)], profile.x, profile.z)
+            road_files.append(files[id(profile)])
+        system = coupled_system(scenario, road_files)
         runners: dict[str, FmuRunner] = {}
         # Signals wait from the first FMU call to the last (FMU code is never cut short).
         with deferred_signals():
@@ -177,8 +212,8 @@ def solve_cosim(
             finally:
                 for runner in runners.values():
                     runner.close()
-    if road is not None:
-        results.road_x, results.road_z = road.x, road.z
+    if roads[0] is not None:
+        results.road_x, results.road_z = roads[0].x, roads[0].z
     return results
 
 
