@@ -20,7 +20,7 @@ from typing import Any
 import jsonschema
 
 from cbv_cosim.errors import InputError
-from cbv_cosim.traffic import read_traffic
+from cbv_cosim.traffic import TrafficError, read_traffic
 from cbv_cosim.vehicle_tire.contact import TIRE_MODELS
 
 
@@ -481,7 +481,8 @@ def _config(section: str, given: Mapping[str, Any]):
                   for key, value in given.items()})
 
 
-def _resolve_position(table: Mapping[str, Any], length: float, key: str) -> dict[str, Any]:
+def _resolve_position(table: Mapping[str, Any], length: float, key: str,
+                      origin: str = "") -> dict[str, Any]:
     """The vehicle keys with ``entry_time`` turned into ``x_start`` (MODEL.md section 12);
     a right-to-left vehicle without either enters at ``x = L``."""
     out = {k: v for k, v in table.items() if k != "entry_time"}
@@ -489,10 +490,11 @@ def _resolve_position(table: Mapping[str, Any], length: float, key: str) -> dict
     rtl = table.get("direction") == "right-to-left"
     if entry is not None:
         if table.get("x_start") is not None:
-            raise ScenarioError(f"{key}.x_start and {key}.entry_time are both set: give one",
-                                f"{key}.entry_time")
+            raise ScenarioError(f"{key}.x_start and {key}.entry_time are both set: give one"
+                                f"{origin}", f"{key}.entry_time")
         speed = float(table.get("speed", VehicleConfig.speed))
-        out["x_start"] = length + speed * float(entry) if rtl else -speed * float(entry)
+        # 0.0 - ...: an entry at t = 0 starts at x = 0.0, not -0.0
+        out["x_start"] = length + speed * float(entry) if rtl else 0.0 - speed * float(entry)
     elif rtl and table.get("x_start") is None:
         out["x_start"] = length
     return out
@@ -531,7 +533,7 @@ def _vehicle_list(data: Mapping[str, Any], tables: list[Mapping[str, Any]],
         if "road" in table:
             road = _config("road", {**base_road, **table["road"]})
         specs.append(VehicleSpec(
-            vehicle=_config("vehicle", _resolve_position(vehicle, length, key)),
+            vehicle=_config("vehicle", _resolve_position(vehicle, length, key, origin)),
             tire=_config("tire", tire), road=road,
         ))
     return tuple(specs)
@@ -544,7 +546,11 @@ def _traffic_tables(data: Mapping[str, Any]) -> tuple[list[dict], list[str]]:
     if not name:
         return [], []
     tables, origins = [], []
-    for row in read_traffic(name, _traffic_columns()):
+    try:
+        rows = read_traffic(name, _traffic_columns())
+    except TrafficError as exc:  # a ScenarioError, as any problem of the scenario's input
+        raise ScenarioError(str(exc), "traffic.file") from None
+    for row in rows:
         try:
             _validate_schema(row.table, VEHICLE_SCHEMA)
         except ScenarioError as exc:
@@ -636,8 +642,8 @@ def split_key(key: str) -> tuple[Any, ...] | None:
         j = int(m.group(1))
         return ("vehicles", j - 1, *m.group(2).split(".")) if j >= 1 else None
     section, dot, name = key.partition(".")
-    if not (dot and section and name) or "." in name or "[" in key:
-        return None
+    if not (dot and section and name) or "." in name or "[" in key or section == "vehicles":
+        return None  # vehicles.key: which vehicle? (vehicles[J].key)
     return (section, name)
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from difflib import get_close_matches
@@ -30,15 +31,20 @@ from typing import Any
 from cbv_cosim import __version__
 from cbv_cosim.scenario import (
     SCHEMA,
+    VEHICLE_SCHEMA,
     ScenarioError,
     _fmt,
     _read_toml,
+    _resolve_road_file,
     apply_overrides,
     did_you_mean,
+    expand_traffic,
+    get_key,
     load_scenario,
     resolve_file,
     scenario_from_dict,
     scenario_to_dict,
+    split_key,
 )
 
 SWEEP_KEYS = ("base", "seeds", "axes", "set")
@@ -86,7 +92,8 @@ def _check_top_level(data: Mapping[str, Any], path: Path) -> None:
             continue
         sections = SCHEMA["properties"]
         if key in sections:
-            example = f"{key}.{next(iter(sections[key]['properties']))}"
+            keys = sections[key].get("properties")
+            example = f"{key}.{next(iter(keys))}" if keys else "vehicles[1].speed"
             hint = f'; scenario keys go in [set] (e.g. "{example}") or in the base file'
         else:
             near = get_close_matches(key, SWEEP_KEYS, n=1)
@@ -117,17 +124,43 @@ def _flatten(table: Any, where: str, path: Path) -> dict[str, Any]:
 
 
 def _check_scenario_key(key: str, where: str, path: Path) -> None:
-    """``key`` names a scenario key, else one line with the nearest one."""
-    section, dot, name = key.partition(".")
+    """``key`` names a scenario key (``section.key`` or one listed vehicle's
+    ``vehicles[J].key``, ``vehicles[J].tire.key``, ``vehicles[J].road.key``), else one
+    line with the nearest one."""
+    parts = split_key(key)
     sections = SCHEMA["properties"]
-    if not (dot and section and name) or "." in name:
+    table_key = re.match(r"^vehicles\[[1-9]\d*\]\.(\w+)\.\w+$", key)
+    if parts is None and table_key:  # vehicles[J].tyre.model
+        name = table_key.group(1)
         raise SweepError(
-            f'{where} "{key}" must be section.key, e.g. "vehicle.speed" (in {path})', key
+            f'{where} "{key}": {name} is not a table of a listed vehicle (tables: tire, road)'
+            f"{did_you_mean(name, ('tire', 'road'))} (in {path})", key,
         )
-    if section not in sections:
+    if parts is None:
+        raise SweepError(
+            f'{where} "{key}" must be section.key or vehicles[J].key, e.g. "vehicle.speed" '
+            f'or "vehicles[2].speed" (in {path})', key
+        )
+    if parts[0] == "vehicles":
+        table, names = VEHICLE_SCHEMA, parts[2:]
+        where_table = f"vehicles[{parts[1] + 1}]"
+        for name in names[:-1]:  # tire or road (split_key allows no other)
+            table, where_table = table["properties"][name], f"{where_table}.{name}"
+        keys = [k for k, v in table["properties"].items() if "properties" not in v]
+        name = names[-1]
+        if name not in keys:
+            raise SweepError(
+                f'{where} "{key}" is not a scenario key ([{where_table}] has: '
+                f"{', '.join(keys)}){did_you_mean(name, keys, f'{where_table}.')} (in {path})",
+                key,
+            )
+        return
+    section, name = parts
+    if section not in sections or "properties" not in sections[section]:
+        known = [s for s, v in sections.items() if "properties" in v]
         raise SweepError(
             f'{where} "{key}": [{section}] is not a scenario section (sections: '
-            f"{', '.join(sections)}){did_you_mean(section, sections)} (in {path})", key,
+            f"{', '.join(known)}){did_you_mean(section, known)} (in {path})", key,
         )
     keys = sections[section]["properties"]
     if name not in keys:
@@ -153,6 +186,11 @@ def _check_seeds(value: Any, path: Path) -> int:
     if isinstance(value, bool) or not isinstance(value, int) or value < 1:
         raise SweepError(f"seeds = {_fmt(value)} must be an integer >= 1 (in {path})", "seeds")
     return value
+
+
+def _is_file_key(key: str) -> bool:
+    return key in ("road.file", "traffic.file") or (
+        key.startswith("vehicles[") and key.endswith("].road.file"))
 
 
 def load_sweep(path: str | Path) -> Sweep:
@@ -184,18 +222,27 @@ def load_sweep(path: str | Path) -> Sweep:
             f'seeds sets road.seed = 0..seeds-1: give either seeds or "road.seed" (in {path})',
             "seeds",
         )
-    if "road.file" in axes:
-        axes["road.file"] = [resolve_file(v, folder) for v in axes["road.file"]]
-    if "road.file" in overrides:
-        overrides["road.file"] = resolve_file(overrides["road.file"], folder)
+    for key in axes:  # file names relative to this file: road.file, vehicles[J].road.file
+        if _is_file_key(key):
+            axes[key] = [resolve_file(v, folder) for v in axes[key]]
+    for key in overrides:
+        if _is_file_key(key):
+            overrides[key] = resolve_file(overrides[key], folder)
     return Sweep(path=path, base=base_path, seeds=seeds, axes=axes, overrides=overrides)
 
 
-def _base_scenario(sweep: Sweep) -> dict[str, dict[str, Any]]:
+def _base_scenario(sweep: Sweep) -> dict[str, Any]:
+    """The base file's keys as written (file names resolved, a traffic file's rows
+    appended to [[vehicles]]), so that a task is ``cbv run BASE --set ...``: an axis on
+    ``vehicle.speed`` reaches the listed vehicles that inherit it, an entry time stays
+    an entry time."""
     if sweep.base is None:
         return {}
     try:
-        return scenario_to_dict(load_scenario(sweep.base))
+        load_scenario(sweep.base)  # the base alone is valid and its files exist
+        data = _read_toml(sweep.base)
+        _resolve_road_file(data, sweep.base.parent)
+        return expand_traffic(data)
     except ScenarioError as exc:
         raise SweepError(f"base: {exc} (in {sweep.path})", exc.key) from None
 
@@ -224,17 +271,36 @@ class _RoadFiles:
         self._hashes: dict[str, str] = {}
 
     def hash_of(self, data: Mapping[str, Any]) -> str | None:
-        road = data.get("road", {})
-        if road.get("type") != "file":
+        """The hash of the road file of ``[road]`` and, when listed vehicles read files
+        of their own, one hash over every lane's file."""
+        lanes = [("road", data.get("road", {}))] + [
+            (f"vehicles[{j}].road", v["road"]) for j, v in enumerate(data.get("vehicles", []), 1)
+            if "road" in v]
+        hashes = {key: self._hash(key, road) for key, road in lanes if road.get("type") == "file"}
+        if not hashes:
             return None
+        if list(hashes) == ["road"]:
+            return hashes["road"]
+        text = json.dumps(hashes, sort_keys=True)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    def _hash(self, key: str, road: Mapping[str, Any]) -> str:
         name = road["file"]
         if name not in self._hashes:
             try:
                 content = Path(name).read_bytes()
             except OSError:
-                raise ScenarioError(f"road.file = {_fmt(name)} not found", "road.file") from None
+                raise ScenarioError(f"{key}.file = {_fmt(name)} not found",
+                                    f"{key}.file") from None
             self._hashes[name] = hashlib.sha256(content).hexdigest()
         return self._hashes[name]
+
+
+def _as_run(data: Mapping[str, Any], key: str, value: Any) -> Any:
+    run = get_key(data, key)
+    if run is None and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)  # entry_time, a real
+    return value if run is None else run
 
 
 def _plan_task(sweep: Sweep, base: Mapping[str, Any], index: int, labels: dict[str, Any],
@@ -248,8 +314,9 @@ def _plan_task(sweep: Sweep, base: Mapping[str, Any], index: int, labels: dict[s
         road_hash = road_files.hash_of(data)
     except ScenarioError as exc:
         raise _task_error(exc, sweep, labels, seed) from None
-    # The axis values as run (5 becomes 5.0 where a real is wanted): one type per column.
-    as_run = {key: data[key.split(".")[0]].get(key.split(".", 1)[1]) for key in labels}
+    # The axis values as run (5 becomes 5.0 where a real is wanted): one type per column;
+    # a key resolved away (entry_time, into x_start) keeps its value as given.
+    as_run = {key: _as_run(data, key, value) for key, value in labels.items()}
     return Task(index, data, as_run, scenario.road.seed, task_id(data, road_hash))
 
 
