@@ -57,20 +57,26 @@ class RoadProfile:
                 f"footprint travels over [{x_min:g}, {x_max:g}] m"
             )
 
-    def _segment(self, xs: np.ndarray) -> np.ndarray:
+    def _segment(self, xs: np.ndarray, ahead: int = 1) -> np.ndarray:
+        # A point on a grid node takes the segment ahead in the direction of travel
+        # (docs/MODEL.md; ahead = -1: right to left): the nudge of 1e-9 cells keeps a
+        # node rounded to the other side from falling behind.
         if self._uniform:
-            # A point on a grid node takes the segment ahead (docs/MODEL.md): the
-            # nudge of 1e-9 cells keeps a node rounded just below from falling behind.
-            j = ((xs - self._x0) * self._inv_dx + 1e-9).astype(np.intp)
+            u = (xs - self._x0) * self._inv_dx
+            if ahead > 0:
+                j = (u + 1e-9).astype(np.intp)
+            else:
+                j = np.ceil(u - 1e-9).astype(np.intp) - 1
         else:
-            j = np.searchsorted(self.x, xs, side="right") - 1
+            j = np.searchsorted(self.x, xs, side="right" if ahead > 0 else "left") - 1
         # In place: np.clip's Python-level wrapper costs more than the sampling itself.
         np.maximum(j, 0, out=j)
         return np.minimum(j, self.x.size - 2, out=j)
 
-    def sample(self, xs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Heights and slopes at ``xs`` (inside the profile)."""
-        j = self._segment(xs)
+    def sample(self, xs: np.ndarray, ahead: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Heights and slopes at ``xs`` (inside the profile); ``ahead``: the direction of
+        travel (+1 or -1), whose segment a point on a grid node takes."""
+        j = self._segment(xs, ahead)
         s = self.slopes[j]
         return self.z[j] + s * (xs - self.x[j]), s
 

@@ -63,7 +63,7 @@ class Footprint:
         key = (x_c, velocity)
         if self._sampled is not None and self._sampled[0] == key:
             return self._sampled[1]
-        r, slope = self.road.sample(x_c + self.contact.xi)
+        r, slope = self.road.sample(x_c + self.contact.xi, 1 if velocity > 0 else -1)
         value = (_frozen(r), _frozen(velocity * slope))
         self._sampled = (key, value)
         return value

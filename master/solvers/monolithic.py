@@ -329,6 +329,11 @@ class MonolithicStepper(Stepper):
         hv, ha = nm.history(U, V, Acc)
         b = Fg - M @ ha - C @ hv
         u = U.copy()
+        # With several vehicles, one wholly off the span is decoupled from the rest: it
+        # steps on its own (the VehicleTire step on the rigid road), and its rows are
+        # held fixed in Newton, so that it changes nothing of the others' iteration.
+        apart = {} if self.single else {
+            w.index: self._step_apart(w, i, u) for w, *_, coupled in setup if not coupled}
         du = du_prev = None
         tangents = [0.0] * len(wheels)
         for it in range(1, NEWTON_MAX_ITER + 1):  # noqa: B007 (read after the loop)
@@ -338,6 +343,13 @@ class MonolithicStepper(Stepper):
             J = A.copy()
             all_forces = []
             for w, _, r, r_rate, P, Pd, PT, coupled in setup:
+                if w.index in apart:
+                    body, iw = w.dofs
+                    R[body:iw + 1] = 0.0
+                    J[body:iw + 1] = 0.0
+                    J[body, body] = J[iw, iw] = 1.0
+                    all_forces.append(None)
+                    continue
                 iw = w.dofs[1]
                 h = r + P @ q
                 h_rate = r_rate + P @ v_all[nv:] + Pd @ q
@@ -361,12 +373,13 @@ class MonolithicStepper(Stepper):
             # Never the start value itself: a step whose whole increment is below the
             # tolerance would otherwise be dropped, freezing the state (small dt).
             if it > 1 and np.max(np.abs(du)) <= NEWTON_TOL:
-                rows = [_contact_row(f, w.footprint.on_bridge(x_c), w.footprint)
+                rows = [_outputs_row(apart[w.index]) if f is None else
+                        _contact_row(f, w.footprint.on_bridge(x_c), w.footprint)
                         for f, (w, x_c, *_) in zip(all_forces, setup, strict=True)]
                 break
             u += du
             if it > NEWTON_MAX_ITER - 2:  # the last two iterates: both sides of a cycle
-                tangents = [max(tg, f.stiffness + c0 * f.damping)
+                tangents = [tg if f is None else max(tg, f.stiffness + c0 * f.damping)
                             for tg, f in zip(tangents, all_forces, strict=True)]
         else:
             if self.block is None or not _newton_cycles(du, du_prev):
@@ -387,6 +400,26 @@ class MonolithicStepper(Stepper):
         self.x_cs = [x_c for _, x_c, *_ in setup]
         self.rows, self.it = rows, it
         return it
+
+    def _step_apart(self, w: Wheel, i: int, u: np.ndarray) -> VehicleOutputs:
+        """Vehicle ``w``, wholly off the span, advanced to step ``i`` on its own; its
+        step-end displacements go into ``u``."""
+        body, wheel = w.dofs
+        U, V, Acc, dt = self.U, self.V, self.Acc, self.dt
+        w.vehicle.set_state({
+            "t": (i - 1) * dt, "clock": (0.0, dt, i - 1),  # t_new = i dt, as here
+            "u": U[body:wheel + 1], "v": V[body:wheel + 1], "a": Acc[body:wheel + 1],
+            "bridge": (0.0, 0.0, 0.0, 0.0), "outputs": self._apart_outputs(w),
+        })
+        out = w.vehicle.step(dt, BridgeKinematics())
+        u[body:wheel + 1] = w.vehicle.u
+        return out
+
+    def _apart_outputs(self, w: Wheel) -> VehicleOutputs:
+        """The outputs of the last step's row of ``w`` (a state needs them, and they are
+        only read back; evaluating them again would cost a contact evaluation)."""
+        Fz, Fx, My, stiffness, n_active, Fz_bridge, f = self.rows[w.index]
+        return VehicleOutputs(Fz, Fz_bridge, My, Fx, stiffness, n_active, f)
 
     def record(self, n: int, row: np.ndarray) -> None:
         probe, U, V, Acc = self.probe, self.U, self.V, self.Acc
