@@ -23,7 +23,13 @@ import numpy as np
 
 from cbv_cosim.errors import InputError
 from cbv_cosim.interrupts import check_interrupted, deferred_signals
-from cbv_cosim.results.data import TIMESERIES_COLUMNS, Results
+from cbv_cosim.results.data import (
+    BRIDGE_COLUMNS,
+    TIMESERIES_COLUMNS,
+    VEHICLE_COLUMNS,
+    Results,
+    vehicle_column,
+)
 from cbv_cosim.scenario import scenario_to_dict
 from cbv_cosim.vehicle_tire.road import write_road_csv
 
@@ -36,19 +42,36 @@ INTEGER_COLUMNS = frozenset({"n_active", "newton_iterations", "iterations"})
 # Beyond the vehicle's path, as the road generators do (docs/MODEL.md, choices).
 
 
+def contract_columns(results: Results) -> list[str]:
+    """The columns every result of this run has, in the contract's order: one vehicle,
+    :data:`TIMESERIES_COLUMNS`; several, ``t``, the bridge's columns, then each
+    vehicle's :data:`VEHICLE_COLUMNS` with its prefix (``v1.x``, ..., ``vN.w_contact``)."""
+    if results.n_vehicles == 1:
+        return list(TIMESERIES_COLUMNS)
+    return ["t", *BRIDGE_COLUMNS, *(vehicle_column(p, c) for p in results.vehicle_prefixes
+                                    for c in VEHICLE_COLUMNS)]
+
+
 def column_order(results: Results) -> list[str]:
     """The contract's columns first, in its order, then whatever else the solver recorded."""
-    missing = [c for c in TIMESERIES_COLUMNS if c not in results.columns]
+    expected = contract_columns(results)
+    missing = [c for c in expected if c not in results.columns]
     if missing:
         raise ValueError(f"results lack the timeseries columns {', '.join(missing)}")
-    extra = [c for c in results.columns if c not in TIMESERIES_COLUMNS]
-    return [*TIMESERIES_COLUMNS, *extra]
+    known = set(expected)
+    extra = [c for c in results.columns if c not in known]
+    return [*expected, *extra]
+
+
+def is_integer_column(name: str) -> bool:
+    """A count (``n_active``, ``v3.n_active``, ``iterations``, ...)."""
+    return name in INTEGER_COLUMNS or name.rpartition(".")[2] in INTEGER_COLUMNS
 
 
 def _column_text(name: str, values: np.ndarray) -> list[str]:
     # repr() is the shortest text that reads back to the same double: full
     # precision without the 0.0030000000000000001 noise of %.17g.
-    if name in INTEGER_COLUMNS or values.dtype.kind in "iub":
+    if is_integer_column(name) or values.dtype.kind in "iub":
         return [str(int(v)) for v in values.tolist()]
     return [repr(v) for v in values.astype(float).tolist()]
 
@@ -91,14 +114,52 @@ def summary(results: Results) -> dict:
         "iterations_max": None,
         **results.coupling,
     }
-    return _json_safe({
+    head = {
         "extrema": results.extrema(),
         "daf": results.daf,
         "coupling": coupling,
         "wall_time_s": results.wall_time_s,
-        "static_midspan_deflection": results.static_midspan_deflection,
+    }
+    if results.n_vehicles == 1:
+        return _json_safe({
+            **head,
+            "static_midspan_deflection": results.static_midspan_deflection,
+            "scenario": scenario_to_dict(results.scenario),
+        })
+    return _json_safe({
+        **head,
+        "static_reference": results.static_reference,
+        "vehicles": vehicle_summaries(results),
         "scenario": scenario_to_dict(results.scenario),
     })
+
+
+def vehicle_summaries(results: Results) -> list[dict]:
+    """``summary.json``'s ``vehicles`` of a run with several vehicles: one entry each,
+    in the fleet's order, its extrema under the unprefixed column names."""
+    entries = []
+    spans = results.span_times()
+    for prefix, spec, span in zip(results.vehicle_prefixes, results.scenario.fleet, spans,
+                                  strict=True):
+        v, tire = spec.vehicle, spec.tire
+        own = f"{prefix}."
+        extrema = {name[len(own):]: {"min": float(np.min(col)), "max": float(np.max(col))}
+                   for name, col in results.columns.items() if name.startswith(own)}
+        fz = np.asarray(results.column(prefix, "Fz"))
+        entries.append({
+            "name": prefix,
+            "direction": v.direction,
+            "speed": v.speed,
+            "x_start": v.x_start,
+            "tire_model": tire.model,
+            "n_springs": tire.n_springs,
+            "weight": (v.m_v + v.m_t) * v.g,
+            "on_span": None if span is None else list(span),
+            "max_Fz": float(np.max(fz)),
+            "airborne_samples": int(np.count_nonzero(fz == 0.0)),
+            "extrema": extrema,
+        })
+    return entries
 
 
 def write_summary_json(path: Path, results: Results) -> None:
@@ -185,7 +246,7 @@ def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> 
     # Signals wait while the files are written (matplotlib's import among them) and
     # are taken just before the switch: an interrupted run leaves no folder.
     with deferred_signals(), _staging(out_dir) as tmp:
-        from cbv_cosim.results.plots import PLOT_FILES, write_plots  # matplotlib: only here
+        from cbv_cosim.results.plots import ALL_PLOT_FILES, write_plots  # matplotlib: only here
 
         write_timeseries_csv(tmp / TIMESERIES, results)
         write_summary_json(tmp / SUMMARY, results)
@@ -193,7 +254,7 @@ def write_results(results: Results, out_dir: str | Path, plots: bool = True) -> 
         if plots:
             write_plots(results, tmp)
         written = {p.name for p in tmp.iterdir()}
-        _keep_foreign(out_dir, tmp, {TIMESERIES, SUMMARY, ROAD, *PLOT_FILES})
+        _keep_foreign(out_dir, tmp, {TIMESERIES, SUMMARY, ROAD, *ALL_PLOT_FILES})
         _sync(tmp)
         check_interrupted(results.scenario.stop_time)
         _switch(tmp, out_dir)

@@ -3,7 +3,9 @@
 Rendered with matplotlib's Agg canvas through ``matplotlib.figure.Figure``, not
 pyplot: no global state, no GUI backend, safe in worker processes and tests.
 Displacements are in mm, forces in kN; the time axis also shows the contact
-position, and the interval the vehicle is on the bridge is marked.
+position, and the interval the vehicle is on the bridge is marked. A run with
+several vehicles (MODEL.md section 12) has its own set, :data:`TRAFFIC_PLOT_FILES`:
+each figure starts with a panel of the intervals each vehicle is on the span.
 """
 
 from __future__ import annotations
@@ -11,15 +13,21 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from scipy import signal
 
-from cbv_cosim.results.data import Results
+from cbv_cosim.results.data import Results, vehicle_column
 from cbv_cosim.roughness import ISO_CLASSES, target_psd
+from cbv_cosim.scenario import RoadConfig
 
 PLOT_FILES = ("response_vehicle.png", "response_bridge.png", "contact.png", "road.png")
+# With several vehicles: the bridge with its quasi-static reference, every vehicle's
+# contact force, a row per vehicle, and vehicle 1's road.
+TRAFFIC_PLOT_FILES = ("response_bridge.png", "contact_forces.png", "vehicles.png", "road.png")
+ALL_PLOT_FILES = tuple(dict.fromkeys((*PLOT_FILES, *TRAFFIC_PLOT_FILES)))
 DPI = 100
 SEPARATION_COLOUR = "tab:red"
 
@@ -42,7 +50,8 @@ def _mark_span(results: Results, axes: np.ndarray) -> None:
     """Dotted lines where the contact centre enters and leaves the bridge; the contact
     position on a top axis, so a peak can be placed on the span."""
     s = results.scenario
-    x0, v, L = s.vehicle.x_start, s.vehicle.speed, s.bridge.length
+    vehicle = s.fleet[0].vehicle
+    x0, v, L = vehicle.x_start, vehicle.velocity, s.bridge.length
     t_end = s.stop_time
     for t_mark in ((0.0 - x0) / v, (L - x0) / v):
         if 0.0 < t_mark < t_end:
@@ -114,6 +123,7 @@ def plot_contact(results: Results, path: Path) -> None:
     """Contact force, springs in contact and contact stiffness, horizontal force and
     moment; separation shaded in every panel."""
     s = results.scenario
+    vehicle = s.fleet[0].vehicle
     t = results["t"]
     sep = _separation(results)
     fig = Figure(figsize=(10, 9))
@@ -124,7 +134,7 @@ def plot_contact(results: Results, path: Path) -> None:
     if "Fz_bridge" in results.columns:
         fz.plot(t, 1e-3 * results["Fz_bridge"], linewidth=0.8, linestyle="--",
                 label="Fz on the bridge (springs on the span)")
-    weight = (s.vehicle.m_v + s.vehicle.m_t) * s.vehicle.g
+    weight = (vehicle.m_v + vehicle.m_t) * vehicle.g
     fz.axhline(1e-3 * weight, color="k", linestyle=":", linewidth=0.8,
                label="static load (m_v+m_t) g")
     fz.set_ylabel("Fz: vertical force (kN)")
@@ -169,8 +179,13 @@ def road_psd(x: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return n[1:], G[1:]
 
 
+def _lane_road(results: Results) -> RoadConfig:
+    """The road of vehicle 1's lane: the road of :meth:`Results.road_profile`."""
+    return results.scenario.road_of(results.scenario.fleet[0])
+
+
 def _target(results: Results, n: np.ndarray) -> tuple[np.ndarray, str] | None:
-    road = results.scenario.road
+    road = _lane_road(results)
     if road.type not in ("iso8608", "filtered_noise"):
         return None
     G0 = ISO_CLASSES[road.road_class]
@@ -184,6 +199,7 @@ def _target(results: Results, n: np.ndarray) -> tuple[np.ndarray, str] | None:
 def plot_road(results: Results, path: Path) -> None:
     """The profile used (bridge span shaded) and its PSD against the target (log-log)."""
     s = results.scenario
+    road = _lane_road(results)
     x, z = results.road_profile()
     fig = Figure(figsize=(10, 7.5))
     profile, spectrum = fig.subplots(2, 1, gridspec_kw={**MARGINS, "top": 0.95, "hspace": 0.3})
@@ -191,7 +207,8 @@ def plot_road(results: Results, path: Path) -> None:
     profile.axvspan(0.0, s.bridge.length, color="C0", alpha=0.08, label="bridge span")
     profile.set_xlabel("x (m)")
     profile.set_ylabel("road height r (mm)")
-    profile.set_title(f"Road profile ({s.road.type}), rms {1e3 * np.std(z):.2f} mm")
+    lane = "" if results.n_vehicles == 1 else " of v1's lane"
+    profile.set_title(f"Road profile{lane} ({road.type}), rms {1e3 * np.std(z):.2f} mm")
     profile.legend(loc="upper right", fontsize="small")
     profile.grid(True, alpha=0.3)
 
@@ -206,7 +223,7 @@ def plot_road(results: Results, path: Path) -> None:
         target = _target(results, n)
         if target is not None:
             # Up to twice the generated band: beyond it the estimate is window leakage.
-            band = n <= 2.0 * s.road.n_max if s.road.type == "iso8608" else n > 0
+            band = n <= 2.0 * road.n_max if road.type == "iso8608" else n > 0
             n, G, G_target = n[band], G[band], target[0][band]
         keep = G > 0
         spectrum.loglog(n[keep], G[keep], linewidth=0.8, label="profile used (Welch)")
@@ -220,20 +237,193 @@ def plot_road(results: Results, path: Path) -> None:
 
 def _describe(results: Results) -> str:
     s = results.scenario
-    springs = "" if s.tire.model == "NSST" else f" {s.tire.n_springs} springs"
-    road = s.road.type if s.road.type in ("flat", "file") else f"{s.road.type} {s.road.road_class}"
-    return f"{s.tire.model}{springs}, {road}, v = {s.vehicle.speed:g} m/s, {s.coupling.method}"
+    vehicle, tire = s.fleet[0].vehicle, s.fleet[0].tire
+    springs = "" if tire.model == "NSST" else f" {tire.n_springs} springs"
+    road = _road_text(_lane_road(results))
+    return f"{tire.model}{springs}, {road}, v = {vehicle.speed:g} m/s, {s.coupling.method}"
+
+
+def _road_text(road: RoadConfig) -> str:
+    return road.type if road.type in ("flat", "file") else f"{road.type} {road.road_class}"
+
+
+# --- several vehicles (MODEL.md section 12) ---------------------------------------------
+
+ARROWS = {"left-to-right": "\u2192", "right-to-left": "\u2190"}
+
+
+def vehicle_label(results: Results, j: int) -> str:
+    """``v2 (←, 10 m/s, RNMST)``: vehicle ``j`` (from 1), its direction, speed and tire."""
+    v, tire = results.scenario.fleet[j - 1].vehicle, results.scenario.fleet[j - 1].tire
+    return f"v{j} ({ARROWS[v.direction]}, {v.speed:g} m/s, {tire.model})"
+
+
+def _colour(j: int, n: int):
+    """Vehicle ``j``'s colour, the same in every figure."""
+    if n <= 10:
+        return f"C{(j - 1) % 10}"
+    return matplotlib.colormaps["tab20"]((j - 1) % 20)
+
+
+def _describe_traffic(results: Results) -> str:
+    s = results.scenario
+    return (f"{results.n_vehicles} vehicles, {_road_text(_lane_road(results))}, "
+            f"{s.coupling.method}")
+
+
+def _span_panel(results: Results, ax: Axes) -> None:
+    """One bar per vehicle over the time its contact centre is on the span (v1 on top)."""
+    n = results.n_vehicles
+    for j, span in enumerate(results.span_times(), start=1):
+        if span is not None:
+            ax.broken_barh([(span[0], span[1] - span[0])], (j - 0.35, 0.7),
+                           color=_colour(j, n), alpha=0.8)
+    ax.set_ylim(n + 0.6, 0.4)
+    ax.set_yticks(range(1, n + 1),
+                  [f"v{j} {ARROWS[s.vehicle.direction]}"
+                   for j, s in enumerate(results.scenario.fleet, start=1)],
+                  fontsize="small" if n <= 12 else "x-small")
+    ax.set_ylabel("on the span")
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.set_xlim(0.0, results.scenario.stop_time)
+
+
+def _traffic_figure(results: Results, rows: int, height: float) -> tuple[Figure, Axes,
+                                                                           np.ndarray]:
+    """A figure of ``rows`` time panels (``height`` inches together) below a panel of
+    the vehicles' intervals on the span, a bar per vehicle."""
+    span_height = 0.25 * results.n_vehicles + 0.3
+    total = height + span_height
+    fig = Figure(figsize=(10, total))
+    axes = fig.subplots(rows + 1, 1, sharex=True, squeeze=False, gridspec_kw={
+        **MARGINS, "top": 1.0 - 0.8 / total, "bottom": 0.55 / total,
+        "height_ratios": [span_height, *([height / rows] * rows)]})
+    for ax in axes[1:, 0]:
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel("time t (s)")
+    _span_panel(results, axes[0, 0])
+    return fig, axes[0, 0], axes[1:, 0]
+
+
+def _on_span_mask(results: Results) -> np.ndarray:
+    """``(vehicles, samples)``: True where the contact centre is on the span."""
+    x = results.vehicle_positions()
+    return (x >= 0.0) & (x <= results.scenario.bridge.length)
+
+
+def plot_traffic_bridge(results: Results, path: Path) -> None:
+    """Deflection (with the quasi-static reference of the DAF), velocity and acceleration
+    at the bridge sensor under several vehicles."""
+    s = results.scenario
+    t = results["t"]
+    fig, _, axes = _traffic_figure(results, 3, 7.5)
+    w, v, a = axes
+    w.plot(t, 1e3 * results["w_mid"], linewidth=0.8, color="C2", label="w at the sensor")
+    w.plot(t, -1e3 * results.quasi_static_deflection(), color="k", linestyle="--",
+           linewidth=0.8, label="quasi-static: $-\\sum_j$ W$_j$ G(s, x$_j$(t))")
+    w.axhline(-1e3 * results.static_reference, color="k", linestyle=":", linewidth=0.8,
+              label="its largest value (the DAF's reference)")
+    w.legend(loc="upper center", fontsize="small")
+    w.set_ylabel("w: deflection (mm)")
+    v.plot(t, 1e3 * results["v_mid"], linewidth=0.8, color="C2")
+    v.set_ylabel("velocity (mm/s)")
+    a.plot(t, results["a_mid"], linewidth=0.8, color="C2")
+    a.set_ylabel("acceleration (m/s$^2$)")
+    where = f"Bridge at x = {s.bridge.sensor:g} m (DAF {results.daf:.3f})"
+    fig.suptitle(f"{where}: {_describe_traffic(results)}")
+    fig.savefig(path, dpi=DPI)
+
+
+def plot_contact_forces(results: Results, path: Path) -> None:
+    """Every vehicle's contact force (faint while off the span), and the total load on
+    the bridge against the weights on the span."""
+    t = results["t"]
+    n = results.n_vehicles
+    fig, _, (fz, total) = _traffic_figure(results, 2, 6.5)
+    on = _on_span_mask(results)
+    weights = []
+    for j, prefix in enumerate(results.vehicle_prefixes, start=1):
+        v = results.scenario.fleet[j - 1].vehicle
+        weights.append((v.m_v + v.m_t) * v.g)
+        force = 1e-3 * np.asarray(results.column(prefix, "Fz"))
+        colour = _colour(j, n)
+        fz.plot(t, force, linewidth=0.6, color=colour, alpha=0.3)
+        fz.plot(t, np.where(on[j - 1], force, np.nan), linewidth=0.8, color=colour,
+                label=vehicle_label(results, j))
+    for k, weight in enumerate(sorted(set(weights))):
+        fz.axhline(1e-3 * weight, color="k", linestyle=":", linewidth=0.8,
+                   label="static loads (m_v+m_t) g" if k == 0 else None)
+    fz.set_ylabel("Fz: vertical force (kN)")
+    fz.set_ylim(bottom=min(0.0, fz.get_ylim()[0]))
+    fz.legend(loc="lower right", fontsize="small", ncol=1 + (n - 1) // 8)
+
+    if all(vehicle_column(p, "Fz_bridge") in results.columns for p in results.vehicle_prefixes):
+        load = sum(np.asarray(results.column(p, "Fz_bridge")) for p in results.vehicle_prefixes)
+        total.plot(t, 1e-3 * load, linewidth=0.8, color="C2",
+                   label="sum of Fz on the bridge (springs on the span)")
+    on_weight = (np.asarray(weights)[:, None] * on).sum(axis=0)
+    total.step(t, 1e-3 * on_weight, where="post", color="k", linestyle="--", linewidth=0.8,
+               label="weights of the vehicles on the span")
+    total.set_ylabel("load on the bridge (kN)")
+    total.legend(loc="lower right", fontsize="small")
+    fig.suptitle(f"Tire contact: {_describe_traffic(results)}")
+    fig.savefig(path, dpi=DPI)
+
+
+def plot_vehicles(results: Results, path: Path) -> None:
+    """A row per vehicle: sprung mass and wheel displacement, its time on the span
+    between dotted lines, separation shaded."""
+    t = results["t"]
+    n = results.n_vehicles
+    height = 1.3 + 1.9 * n
+    fig = Figure(figsize=(11, height))
+    axes = fig.subplots(n, 2, sharex=True, squeeze=False,
+                        gridspec_kw={**MARGINS, "top": 1.0 - 0.85 / height,
+                                     "bottom": 0.55 / height, "hspace": 0.3})
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time t (s)")
+    for j, (prefix, span) in enumerate(zip(results.vehicle_prefixes, results.span_times(),
+                                           strict=True), start=1):
+        row = axes[j - 1]
+        colour = _colour(j, n)
+        row[0].plot(t, 1e3 * results.column(prefix, "u_v"), linewidth=0.8, color=colour)
+        row[1].plot(t, 1e3 * results.column(prefix, "u_t"), linewidth=0.8, color=colour)
+        row[0].set_ylabel("u_v: sprung mass (mm)", fontsize="small")
+        row[1].set_ylabel("u_t: wheel (mm)", fontsize="small")
+        row[0].set_title(vehicle_label(results, j), loc="left", fontsize="medium",
+                         color=colour)
+        _shade_separation(row[1], t, np.asarray(results.column(prefix, "n_active")) <= 0)
+        if span is not None:
+            for t_mark in span:
+                if 0.0 < t_mark < results.scenario.stop_time:
+                    for ax in row:
+                        ax.axvline(t_mark, color="0.4", linestyle=":", linewidth=1.0)
+    fig.suptitle(f"Vehicle response: {_describe_traffic(results)}")
+    fig.savefig(path, dpi=DPI)
 
 
 PLOTTERS: dict[str, Callable[[Results, Path], None]] = dict(
     zip(PLOT_FILES, (plot_vehicle, plot_bridge, plot_contact, plot_road), strict=True)
 )
+TRAFFIC_PLOTTERS: dict[str, Callable[[Results, Path], None]] = dict(
+    zip(TRAFFIC_PLOT_FILES, (plot_traffic_bridge, plot_contact_forces, plot_vehicles, plot_road),
+        strict=True)
+)
+
+
+def plot_files(results: Results) -> tuple[str, ...]:
+    """The figures a run writes: :data:`PLOT_FILES` for one vehicle, else
+    :data:`TRAFFIC_PLOT_FILES`."""
+    return PLOT_FILES if results.n_vehicles == 1 else TRAFFIC_PLOT_FILES
 
 
 def write_plots(results: Results, out_dir: Path) -> list[Path]:
-    """Every figure of :data:`PLOT_FILES` into ``out_dir``."""
+    """Every figure of :func:`plot_files` into ``out_dir``."""
+    plotters = PLOTTERS if results.n_vehicles == 1 else TRAFFIC_PLOTTERS
     paths = []
-    for name, plot in PLOTTERS.items():
+    for name, plot in plotters.items():
         plot(results, out_dir / name)
         paths.append(out_dir / name)
     return paths
