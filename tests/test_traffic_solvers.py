@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cbv_cosim.api import run
+from cbv_cosim.fmu_build.cache import ensure_fmus
 from cbv_cosim.results.data import VEHICLE_COLUMNS
 from cbv_cosim.roughness import road_for_scenario
 from cbv_cosim.scenario import scenario_from_dict
@@ -109,3 +110,89 @@ def test_mirror_symmetry_right_to_left(tmp_path, tire):
     for col in ("Fx", "My"):
         if np.any(a[col]):
             assert rel(a[col], -b[col]) < 1e-9, col
+
+
+# --- co-simulation: N vehicle instances and a bridge with N contacts -------------------
+
+@pytest.fixture(scope="module")
+def fmus3(fmu_dir):
+    """VehicleTire.fmu, Bridge.fmu and Bridge_K2/K3.fmu in the session's FMU folder."""
+    for k in (2, 3):
+        ensure_fmus(fmu_dir, contacts=k)
+    return fmu_dir
+
+
+def _worst(mono, cosim) -> tuple[float, str]:
+    worst = (0.0, "")
+    for name in mono.columns:
+        if name in cosim.columns and name != "t":
+            worst = max(worst, (rel(mono[name], cosim[name]), name))
+    return worst
+
+
+def test_cosimulated_pair_is_one_doubled_vehicle(fmus3, pair_and_double):
+    _, double = pair_and_double
+    s = {"road": {"type": "iso8608", "seed": 2}, "tire": {"model": "RNMST", "n_springs": 50},
+         "vehicle": {"speed": 10.0}, "vehicles": [{}, {}]}
+    pair = run(s, fmu_dir=fmus3)
+    for col in ("w_mid", "v_mid"):
+        assert rel(pair[col], double[col]) < 1e-8, col
+    for j in (1, 2):
+        for col in ("u_v", "v_v", "u_t", "v_t"):
+            assert rel(pair[f"v{j}.{col}"], double[col]) < 1e-8, (j, col)
+
+
+@pytest.fixture(scope="module")
+def step_road(tmp_path_factory):
+    """A 3 cm step down at x = 20 m for a vehicle driving right to left."""
+    path = tmp_path_factory.mktemp("road") / "step.csv"
+    write_road_csv(path, np.array([-5.0, 20.0 - 1e-3, 20.0, 40.0]),
+                   np.array([-0.03, -0.03, 0.0, 0.0]))
+    return path
+
+
+def _three(step_road, **coupling) -> dict:
+    """NSST, NMST 25 and RNMST 250 in both directions; the NMST one drives right to
+    left over its own lane's road and flies off a 3 cm step."""
+    return {
+        "road": {"type": "iso8608", "seed": 5},
+        "simulation": {"stop_time": 0.5},
+        "coupling": coupling,
+        "vehicles": [
+            {"speed": 10.0, "tire": {"model": "NSST"}},
+            {"speed": 20.0, "direction": "right-to-left", "entry_time": 0.05,
+             "tire": {"model": "NMST", "n_springs": 25},
+             "road": {"type": "file", "file": str(step_road)}},
+            {"speed": 5.0, "x_start": 4.0, "tire": {"model": "RNMST", "n_springs": 250}},
+        ],
+    }
+
+
+@pytest.fixture(scope="module")
+def three_monolithic(step_road):
+    return run(_three(step_road, method="monolithic"))
+
+
+def test_cosimulation_of_three_vehicles_equals_monolithic(fmus3, step_road, three_monolithic):
+    mono = three_monolithic
+    cosim = run(_three(step_road), fmu_dir=fmus3)
+    airborne = mono["v2.n_active"] == 0
+    assert airborne.sum() > 5  # the step is flown over
+    assert np.all(cosim["v2.Fz"][airborne] == 0.0)
+    worst, name = _worst(mono, cosim)
+    assert worst < 1e-8, name
+    for j in (1, 2, 3):
+        np.testing.assert_array_equal(cosim[f"v{j}.n_active"], mono[f"v{j}.n_active"])
+
+
+@pytest.mark.parametrize("scheme,order,acceleration", [
+    ("jacobi", "bridge-first", "iqn-ils"),
+    ("gauss-seidel", "vehicle-first", "aitken"),
+    ("gauss-seidel", "bridge-first", "none"),
+])
+def test_every_scheme_on_the_stacked_interface(fmus3, step_road, three_monolithic, scheme,
+                                               order, acceleration):
+    cosim = run(_three(step_road, scheme=scheme, order=order, acceleration=acceleration,
+                       max_iterations=200), fmu_dir=fmus3)
+    worst, name = _worst(three_monolithic, cosim)
+    assert worst < 1e-8, (name, worst)
