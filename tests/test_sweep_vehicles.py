@@ -6,6 +6,7 @@ from __future__ import annotations
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cbv_cosim.scenario import load_scenario, scenario_to_dict
@@ -163,3 +164,18 @@ def test_a_bad_vehicle_key_is_one_line(tmp_path, text, fragments):
     assert "\n" not in message and str(tmp_path / "sweep.toml") in message
     for fragment in fragments:
         assert fragment in message, message
+
+
+def test_a_row_of_several_vehicles_carries_their_envelope():
+    from cbv_cosim.api import run
+    from cbv_cosim.sweep.worker import EXTREMA_COLUMNS, result_outcome
+
+    results = run({"coupling": {"method": "monolithic"}, "simulation": {"stop_time": 0.2},
+                   "tire": {"model": "NSST"},
+                   "vehicles": [{"speed": 10.0}, {"x_start": 5.0, "m_v": 2.0e4}]})
+    row = result_outcome(results)
+    assert all(f"{c}_min" in row and f"{c}_max" in row for c in EXTREMA_COLUMNS)
+    for c in ("u_v", "Fz"):
+        both = np.concatenate([results[f"v1.{c}"], results[f"v2.{c}"]])
+        assert row[f"{c}_min"] == both.min() and row[f"{c}_max"] == both.max()
+    assert row["w_mid_min"] == results["w_mid"].min()

@@ -84,7 +84,12 @@ def prepare_fmus(tasks: Sequence[Task]) -> FmuSource | None:
         uses_fmus |= api.solver_for(method)[1]
     if not uses_fmus:
         return None
-    return FmuSource(str(ensure_fmus(None)), _host())
+    # One Bridge FMU per number of vehicles among the tasks (MODEL.md section 12).
+    contacts = tuple(sorted({len(t.scenario.get("vehicles") or ()) or 1 for t in tasks}))
+    fmu_dir = None
+    for k in contacts:
+        fmu_dir = ensure_fmus(None, contacts=k)
+    return FmuSource(str(fmu_dir), _host(), contacts)
 
 
 def default_workers() -> int:

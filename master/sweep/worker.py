@@ -20,8 +20,9 @@ from cbv_cosim.results import TIMESERIES_COLUMNS, Results
 from cbv_cosim.sweep.plan import Task
 
 # Columns whose extrema every row carries: the contract's timeseries columns
-# (``t`` is the time axis, its extrema are the run length). A fixed list keeps the
-# table's schema the same whichever solver ran and whether the task failed.
+# (``t`` is the time axis, its extrema are the run length; with several vehicles a
+# vehicle column is the envelope over the vehicles). A fixed list keeps the table's
+# schema the same whichever solver ran and whether the task failed.
 EXTREMA_COLUMNS = tuple(c for c in TIMESERIES_COLUMNS if c != "t")
 MEASURES = (
     "daf",
@@ -37,6 +38,7 @@ class FmuSource:
 
     path: str
     host: str
+    contacts: tuple[int, ...] = (1,)  # the Bridge FMUs the tasks need, by contact points
 
 
 _WORKER_FMU_DIRS: dict[str, Path] = {}  # per worker process: the host's checked FMU folder
@@ -58,7 +60,8 @@ def worker_fmu_dir(source: FmuSource) -> Path:
         # The worker processes of one machine share its cache folder: without the
         # lock they would all find it missing and build into it at once.
         with Lock(f"cbv-cosim-fmus-{host}"):
-            _WORKER_FMU_DIRS[host] = ensure_fmus(None)
+            for k in source.contacts:
+                _WORKER_FMU_DIRS[host] = ensure_fmus(None, contacts=k)
     return _WORKER_FMU_DIRS[host]
 
 
@@ -69,12 +72,22 @@ def failed_outcome(exc: BaseException) -> dict[str, Any]:
             **dict.fromkeys(MEASURES, math.nan)}
 
 
+def _envelope(extrema: dict[str, dict[str, float]], column: str) -> tuple[float, float]:
+    """The extrema of ``column``; a vehicle column of a run with several vehicles is the
+    envelope over them (``v1.u_v``, ``v2.u_v``, ...), so every row has one schema."""
+    if column in extrema:
+        return extrema[column]["min"], extrema[column]["max"]
+    found = [e for name, e in extrema.items() if name.partition(".")[2] == column]
+    return min(e["min"] for e in found), max(e["max"] for e in found)
+
+
 def result_outcome(results: Results) -> dict[str, Any]:
     extrema = results.extrema()
     row: dict[str, Any] = {"status": "ok", "error": None, "daf": float(results.daf)}
     for column in EXTREMA_COLUMNS:
-        row[f"{column}_min"] = float(extrema[column]["min"])
-        row[f"{column}_max"] = float(extrema[column]["max"])
+        lo, hi = _envelope(extrema, column)
+        row[f"{column}_min"] = float(lo)
+        row[f"{column}_max"] = float(hi)
     iterations = results.coupling.get("iterations_mean")
     row["iterations_mean"] = math.nan if iterations is None else float(iterations)
     row["wall_time_s"] = float(results.wall_time_s)
