@@ -119,9 +119,12 @@ def main() -> None:
 @main.command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=Path("build/fmus"), show_default=True, help="Folder for the FMUs.")
-def build(out_dir: Path) -> None:
+@click.option("--contacts", "contacts", multiple=True, type=click.IntRange(min=1),
+              metavar="K", help="Also write Bridge_K<K>.fmu, the bridge with K contact "
+              "points (repeatable; 1 is Bridge.fmu, always written).")
+def build(out_dir: Path, contacts: tuple[int, ...]) -> None:
     """Write VehicleTire.fmu and Bridge.fmu (and the system description files)."""
-    written = dict(build_fmus(out_dir) or {})
+    written = dict(build_fmus(out_dir, contacts) or {})
     if native_limitation():
         click.echo(f"cbv build: note: {native_limitation()}", err=True)
     # The system files embed the FMUs just built: write them after every build.

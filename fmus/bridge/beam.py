@@ -109,6 +109,33 @@ class ContactLoad:
     My: float = 0.0
 
 
+class ContactSet:
+    """The loads of K contact points as one ``(4, K)`` array, rows ``x``, ``v``,
+    ``Fz``, ``My``: what a bridge with several contacts steps on, with a few numpy
+    products for all of them rather than a Python loop over each.
+
+    A contact that is not connected (all zero) or off the span (the vehicle sends
+    no load there) carries nothing: its zero ``Fz`` and ``My`` add nothing to the
+    generalized force.
+    """
+
+    __slots__ = ("values",)
+
+    def __init__(self, values):
+        self.values = np.asarray(values, dtype=float).reshape(4, -1)
+
+    @classmethod
+    def of(cls, contacts) -> ContactSet:
+        """The set of the :class:`ContactLoad` ``contacts``, in their order."""
+        return cls([[getattr(c, n) for c in contacts] for n in ("x", "v", "Fz", "My")])
+
+    def __len__(self) -> int:
+        return self.values.shape[1]
+
+    def __iter__(self):
+        return (ContactLoad(*column) for column in self.values.T.tolist())
+
+
 class BridgeModes:
     """The beam's modal coordinates advanced by Newmark (exact for the linear modes)."""
 
@@ -123,6 +150,7 @@ class BridgeModes:
         self._T = np.zeros((3 * m, 3 * m))
         self._B = np.zeros((3 * m, m))
         self._shape_cache: dict[float, np.ndarray] = {}
+        self._set_cache: dict[bytes, np.ndarray] = {}
 
     def get_state(self) -> dict:
         return {"t": self.t, "q": self.q.copy(), "q_rate": self.q_rate.copy(),
@@ -149,8 +177,29 @@ class BridgeModes:
             self._shape_cache[x] = S
         return S
 
+    def _set_shapes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``[phi_k; phi_k'; phi_k'']`` at the K positions ``x`` as one (3K, m) array
+        (rows: every contact's ``phi``, then every ``phi'``, then every ``phi''``),
+        kept for reuse with its first 2K rows: a step's load and the kinematics
+        handed back are at the same points, as are the iterations of an implicit
+        master's step."""
+        key = x.tobytes()
+        shapes = self._set_cache.get(key)
+        if shapes is None:
+            if len(self._set_cache) > 8:
+                self._set_cache.clear()
+            S = np.concatenate(self.beam.shapes(x))
+            S.flags.writeable = False
+            shapes = self._set_cache[key] = (S, S[:2 * len(x)])
+        return shapes
+
     def load(self, contacts) -> np.ndarray:
-        """``Q_k = -(Fz phi_k(x) + My phi_k'(x))`` summed over the contacts."""
+        """``Q_k = -(Fz phi_k(x) + My phi_k'(x))`` summed over the contacts (a list of
+        :class:`ContactLoad` or a :class:`ContactSet`)."""
+        if isinstance(contacts, ContactSet):
+            values = contacts.values
+            # [Fz_1..Fz_K, My_1..My_K] against [phi; phi'] of every contact: one product.
+            return -(values[2:].reshape(-1) @ self._set_shapes(values[0])[1])
         Q = np.zeros(self.beam.n_modes)
         for c in contacts:
             if c.Fz != 0.0 or c.My != 0.0:
@@ -219,6 +268,21 @@ class BridgeModes:
             w_rate=w_q_rate + speed * slope,
             slope_rate=slope_q_rate + speed * curvature,
         )
+
+    def contact_kinematics(self, contacts: ContactSet) -> list[float]:
+        """``kinematics`` of every contact of the set, as one list by rows: the K
+        deflections, the K slopes, then their K total rates each (``w_rate``,
+        ``slope_rate``). Two products; the few sums in Python, which beats numpy
+        calls on arrays this small."""
+        x, v = contacts.values[:2]
+        shapes, first = self._set_shapes(x)
+        n = len(x)
+        at_q = (shapes @ self.q).tolist()  # w, slope and curvature of every contact
+        rates = (first @ self.q_rate).tolist()  # phi q' and phi' q' of every contact
+        speeds = v.tolist() * 2
+        # The rates with their convective parts v w' and v w''.
+        return at_q[:2 * n] + [r + u * s for r, u, s in zip(rates, speeds, at_q[n:],
+                                                                 strict=True)]
 
     def sensor(self, x: float) -> tuple[float, float, float]:
         """Deflection, velocity and acceleration at the fixed point ``x``."""

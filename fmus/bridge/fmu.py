@@ -12,9 +12,18 @@ from typing import Any
 
 from ..common.errors import ModelError
 from ..common.fmi_slave import CosimSlave, DefaultExperiment
-from .beam import BridgeModes, ContactLoad, ModalBeam
+from . import build_config
+from .beam import BridgeModes, ContactLoad, ContactSet, ModalBeam
 
-N_CONTACTS = 1  # contact[1] .. contact[N_CONTACTS]; more axles would number on
+# contact[1] .. contact[N_CONTACTS]: 1 in Bridge.fmu, K in Bridge_K<K>.fmu, whose
+# bundle carries a build_config of its own (fmu_build/builder.py).
+N_CONTACTS = int(build_config.N_CONTACTS)
+MODEL_IDENTIFIER = str(build_config.MODEL_IDENTIFIER)
+# From this many contacts on, the products over all contacts at once (ContactSet)
+# beat the loop over each: measured a step + kinematics at 63 against 64 us with
+# two contacts, one loaded, and 64 against 80 us with four. One contact keeps the
+# loop, and Bridge.fmu its arithmetic, bit for bit.
+VECTORIZED_FROM = 2
 
 # Start values: MODEL.md section 10 (the paper's bridge). sensor.x < 0 means
 # midspan, whatever the length: a user who changes only `length` keeps the
@@ -44,6 +53,9 @@ CONTACT_INPUTS = tuple(tuple(f"contact[{k}].{n}" for n in ("x", "v", "Fz", "My")
                        for k in range(1, N_CONTACTS + 1))
 CONTACT_OUTPUTS = tuple(tuple(f"contact[{k}].{n}" for n in ("w", "slope", "w_rate", "slope_rate"))
                         for k in range(1, N_CONTACTS + 1))
+# The same names by quantity (every x, then every v, ...): ContactSet's rows.
+_INPUTS_BY_ROW = tuple(name for row in zip(*CONTACT_INPUTS, strict=True) for name in row)
+_OUTPUTS_BY_ROW = tuple(name for row in zip(*CONTACT_OUTPUTS, strict=True) for name in row)
 OUTPUTS = (
     *(
         row
@@ -66,11 +78,12 @@ OUTPUTS = (
 class BridgeSlave(CosimSlave):
     """Simply supported Euler-Bernoulli beam under moving contact loads."""
 
-    MODEL_IDENTIFIER = "Bridge"
+    MODEL_IDENTIFIER = MODEL_IDENTIFIER
     PARAMETERS, INPUTS, OUTPUTS = PARAMETERS, INPUTS, OUTPUTS
     description = (
         "Simply supported Euler-Bernoulli beam by modal superposition under moving "
         "contact loads; returns the kinematics at each contact"
+        + ("" if N_CONTACTS == 1 else f" ({N_CONTACTS} contact points)")
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=1e-3)
 
@@ -92,15 +105,23 @@ class BridgeSlave(CosimSlave):
         self.modes = BridgeModes(beam)
         return {}
 
-    def _contacts(self, inputs: dict[str, Any]) -> list[ContactLoad]:
+    def _contacts(self, inputs: dict[str, Any]) -> list[ContactLoad] | ContactSet:
+        if N_CONTACTS >= VECTORIZED_FROM:
+            return ContactSet([inputs[name] for name in _INPUTS_BY_ROW])
         return [ContactLoad(x=inputs[x], v=inputs[v], Fz=inputs[Fz], My=inputs[My])
                 for x, v, Fz, My in CONTACT_INPUTS]
 
-    def _outputs(self, contacts: list[ContactLoad]) -> dict[str, Any]:
-        out = {}
-        for c, (w, slope, w_rate, slope_rate) in zip(contacts, CONTACT_OUTPUTS, strict=True):
-            k = self.modes.kinematics(c.x, c.v)
-            out[w], out[slope], out[w_rate], out[slope_rate] = k.w, k.slope, k.w_rate, k.slope_rate
+    def _outputs(self, contacts: list[ContactLoad] | ContactSet) -> dict[str, Any]:
+        if isinstance(contacts, ContactSet):
+            out = dict(zip(_OUTPUTS_BY_ROW, self.modes.contact_kinematics(contacts),
+                           strict=True))
+        else:
+            out = {}
+            for c, (w, slope, w_rate, slope_rate) in zip(contacts, CONTACT_OUTPUTS,
+                                                         strict=True):
+                k = self.modes.kinematics(c.x, c.v)
+                out[w], out[slope], out[w_rate], out[slope_rate] = (k.w, k.slope, k.w_rate,
+                                                                    k.slope_rate)
         out["sensor.w"], out["sensor.v"], out["sensor.a"] = self.modes.sensor(self.sensor_x)
         return out
 

@@ -32,9 +32,14 @@ DT = 1e-3
 TARGETS_US = {"vehicle RNMST 250 springs": 60.0, "bridge 5 modes": 30.0}
 
 
-def _instance(fmu: Path, unzip_dir: Path, parameters: dict[str, object]):
+def _instance(fmu: Path, unzip_dir: Path, parameters: dict[str, object],
+              unzipped: str | None = None):
+    """An initialized instance of ``fmu``, extracted into ``unzip_dir`` (or the folder
+    ``unzipped`` holding it extracted already)."""
     md = read_model_description(str(fmu))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), unzipdir=str(unzip_dir)),
+    if unzipped is None:
+        unzipped = extract(str(fmu), unzipdir=str(unzip_dir))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
                       modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=unzip_dir.name)
     slave.instantiate(loggingOn=True)
@@ -59,10 +64,14 @@ def _buffers(variables, names):
     return vr, (fmi2Real * len(names))(), len(names)
 
 
-def _step_cost(slave, variables, inputs: dict[str, np.ndarray]) -> float:
-    """Median microseconds of set inputs + doStep + get all Real outputs."""
+def _step_cost(slave, variables, inputs: dict[str, np.ndarray],
+               outputs: list[str] | None = None) -> float:
+    """Median microseconds of set inputs + doStep + get ``outputs`` (default: all
+    Real outputs)."""
     in_vr, in_buf, n_in = _buffers(variables, list(inputs))
-    outputs = [v.name for v in variables.values() if v.causality == "output" and v.type == "Real"]
+    if outputs is None:
+        outputs = [v.name for v in variables.values()
+                   if v.causality == "output" and v.type == "Real"]
     out_vr, out_buf, n_out = _buffers(variables, outputs)
     values = np.column_stack(list(inputs.values()))
     view = np.ctypeslib.as_array(in_buf)
@@ -119,10 +128,7 @@ def fmu_step_costs(fmu_dir: Path | None = None) -> dict[str, float]:
             "contact.w": sag, "contact.slope": 1e-3 * np.cos(np.pi * t / t[-1]),
             "contact.w_rate": np.gradient(sag, DT), "contact.slope_rate": np.zeros_like(t),
         }
-        bridge_inputs = {
-            "contact[1].x": 5.0 * t, "contact[1].v": np.full_like(t, 5.0),
-            "contact[1].Fz": 5.9e5 + 1e4 * np.sin(40 * t), "contact[1].My": 50.0 * np.sin(90 * t),
-        }
+        bridge_inputs = _bridge_inputs(t)
         results: dict[str, float] = {}
         for n in (25, 250):
             slave, variables = _instance(
@@ -140,6 +146,44 @@ def fmu_step_costs(fmu_dir: Path | None = None) -> dict[str, float]:
         slave.terminate()
         slave.freeInstance()
         return results
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _bridge_inputs(t: np.ndarray) -> dict[str, np.ndarray]:
+    """One vehicle's load on contact[1], crossing at 5 m/s."""
+    return {
+        "contact[1].x": 5.0 * t, "contact[1].v": np.full_like(t, 5.0),
+        "contact[1].Fz": 5.9e5 + 1e4 * np.sin(40 * t), "contact[1].My": 50.0 * np.sin(90 * t),
+    }
+
+
+def contacts_overhead(fmu_dir: Path, contacts: int, repeats: int = 5) -> float:
+    """Cost of a step of ``Bridge_K<contacts>.fmu`` with only ``contact[1]`` connected
+    (the others at their start values: not loaded) over that of ``Bridge.fmu``, both
+    with the same calls (set contact[1]'s inputs, doStep, get contact[1]'s outputs and
+    the sensor's): measured alternately in this run, fresh instances each round, the
+    ratio of the medians over ``repeats`` rounds."""
+    fmu_dir = Path(fmu_dir)
+    work = Path(tempfile.mkdtemp(prefix="cbv-bench-contacts-"))
+    try:
+        t = DT * np.arange(1, STEPS + WARMUP + 1)
+        inputs = _bridge_inputs(t)
+        outputs = [f"contact[1].{n}" for n in ("w", "slope", "w_rate", "slope_rate")]
+        outputs += ["sensor.w", "sensor.v", "sensor.a"]
+        models = {"one": "Bridge", "many": f"Bridge_K{int(contacts)}"}
+        folders = {key: extract(str(fmu_dir / f"{model}.fmu"), unzipdir=str(work / key))
+                   for key, model in models.items()}
+        costs: dict[str, list[float]] = {key: [] for key in models}
+        for r in range(repeats):
+            for key in models:
+                slave, variables = _instance(fmu_dir / f"{models[key]}.fmu",
+                                             work / f"{key}{r}", {"n_modes": 5},
+                                             unzipped=folders[key])
+                costs[key].append(_step_cost(slave, variables, inputs, outputs))
+                slave.terminate()
+                slave.freeInstance()
+        return statistics.median(costs["many"]) / statistics.median(costs["one"])
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -163,4 +207,4 @@ def layer_overhead(fmu_dir: Path, repeats: int = 2) -> dict[str, float]:
         shutil.rmtree(work, ignore_errors=True)
 
 
-__all__ = ["TARGETS_US", "fmu_step_costs", "layer_overhead"]
+__all__ = ["TARGETS_US", "contacts_overhead", "fmu_step_costs", "layer_overhead"]

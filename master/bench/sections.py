@@ -11,7 +11,7 @@ import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
-from cbv_cosim.bench.fmus import TARGETS_US, fmu_step_costs, layer_overhead
+from cbv_cosim.bench.fmus import TARGETS_US, contacts_overhead, fmu_step_costs, layer_overhead
 from cbv_cosim.bench.road import profile_generation_seconds
 from cbv_cosim.fmu_build.builder import native_limitation
 from cbv_cosim.fmu_build.cache import ensure_fmus
@@ -96,6 +96,20 @@ def native_layer() -> Table:
     return Table(title, [Row(name, value, 1.05, unit="x") for name, value in ratios.items()])
 
 
+BENCH_CONTACTS = 4
+
+
+def bridge_contacts() -> Table:
+    """What contact points that carry no load cost the bridge: ``Bridge_K4.fmu`` with
+    one contact loaded over ``Bridge.fmu``, the two alternated in this run."""
+    title = "Bridge with K contact points (alternated, median of 5 rounds)"
+    fmu_dir = ensure_fmus(None, contacts=BENCH_CONTACTS)
+    ratio = contacts_overhead(fmu_dir, BENCH_CONTACTS, repeats=5)
+    figure = f"bridge doStep, K = {BENCH_CONTACTS} with one contact loaded, over K = 1"
+    return Table(title, [Row(figure, ratio, 1.3, unit="x",
+                             note="setReal + doStep + getReal of contact[1] and the sensor")])
+
+
 COSIM_REPEATS = 3
 BENCH_ACCELERATIONS = ("none", "aitken", "iqn-ils")
 
@@ -172,6 +186,7 @@ SECTIONS: list[Callable[[], Table]] = [
     monolithic_pt1,
     fmu_steps,
     native_layer,
+    bridge_contacts,
     cosim_pt1,
     cosim_pt2,
 ]
