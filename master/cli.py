@@ -28,6 +28,7 @@ from cbv_cosim.fmu_build.builder import build_fmus, native_limitation
 from cbv_cosim.interop.system_files import write_system_files
 from cbv_cosim.paper.command import paper_command
 from cbv_cosim.progress import ProgressBar
+from cbv_cosim.results.data import BRIDGE_COLUMNS, vehicle_column
 from cbv_cosim.results.files import check_writable
 from cbv_cosim.scenario import load_scenario
 from cbv_cosim.sweep import core as sweeps
@@ -174,26 +175,46 @@ SUMMARY_COLUMNS = (
 def summary_lines(results, out_dir: Path, written: Sequence[Path]) -> list[str]:
     """What an engineer checks first: DAF, extrema of the key columns, cost, files."""
     s = results.scenario
-    springs = "" if s.tire.model == "NSST" else f" with {s.tire.n_springs} springs"
     road = s.road.type
     if road not in ("flat", "file"):
         road += f" class {s.road.road_class}"
-    lines = [
-        f"{s.tire.model}{springs}, {road}, v = {s.vehicle.speed:g} m/s, "
-        f"dt = {s.simulation.dt:g} s, {s.n_steps} steps, {s.coupling.method}",
-        f"DAF {results.daf:.4f}  (static midspan deflection "
-        f"{1e3 * results.static_midspan_deflection:.2f} mm)",
-        f"  {'':<18}{'min':>12}{'max':>12}",
-    ]
+    prefixes = results.vehicle_prefixes
+    if len(prefixes) == 1:
+        springs = "" if s.tire.model == "NSST" else f" with {s.tire.n_springs} springs"
+        head = [f"{s.tire.model}{springs}, {road}, v = {s.vehicle.speed:g} m/s, "
+                f"dt = {s.simulation.dt:g} s, {s.n_steps} steps, {s.coupling.method}",
+                f"DAF {results.daf:.4f}  (static midspan deflection "
+                f"{1e3 * results.static_midspan_deflection:.2f} mm)"]
+    else:
+        head = [f"{len(prefixes)} vehicles, {road}, dt = {s.simulation.dt:g} s, "
+                f"{s.n_steps} steps, {s.coupling.method}",
+                f"DAF {results.daf:.4f}  (largest quasi-static deflection at the sensor "
+                f"{1e3 * results.static_reference:.2f} mm)"]
+    lines = [*head, f"  {'':<18}{'min':>12}{'max':>12}"]
     extrema = results.extrema()
-    for name, unit, scale in SUMMARY_COLUMNS:
-        if name in extrema:
-            label = f"{name} ({unit})" if unit else name
-            lo, hi = scale * extrema[name]["min"], scale * extrema[name]["max"]
-            lines.append(f"  {label:<18}{lo:>12.4g}{hi:>12.4g}")
-    separated = int(np.count_nonzero(np.asarray(results["n_active"]) <= 0))
-    if separated:
-        lines.append(f"separation: {separated} of {s.n_steps + 1} time points with no contact")
+    for prefix in prefixes:
+        if prefix is not None:
+            spec = s.fleet[int(prefix[1:]) - 1]
+            arrow = "->" if spec.vehicle.sign > 0 else "<-"
+            lines.append(f"  {prefix} ({arrow}, {spec.vehicle.speed:g} m/s, {spec.tire.model})")
+        for name, unit, scale in SUMMARY_COLUMNS:
+            column = name if name in BRIDGE_COLUMNS else vehicle_column(prefix, name)
+            if column in extrema and (prefix is None or name not in BRIDGE_COLUMNS):
+                label = f"{column} ({unit})" if unit else column
+                lo, hi = scale * extrema[column]["min"], scale * extrema[column]["max"]
+                lines.append(f"  {label:<18}{lo:>12.4g}{hi:>12.4g}")
+        separated = int(np.count_nonzero(
+            np.asarray(results[vehicle_column(prefix, "n_active")]) <= 0))
+        if separated:
+            who = "" if prefix is None else f"{prefix} "
+            lines.append(f"{who}separation: {separated} of {s.n_steps + 1} time points with "
+                         "no contact")
+    if len(prefixes) > 1:
+        for name, unit, scale in SUMMARY_COLUMNS:
+            if name in BRIDGE_COLUMNS and name in extrema:
+                label = f"{name} ({unit})" if unit else name
+                lo, hi = scale * extrema[name]["min"], scale * extrema[name]["max"]
+                lines.append(f"  {label:<18}{lo:>12.4g}{hi:>12.4g}")
     c = results.coupling
     if c.get("iterations_mean") is not None:
         kind = "Newton" if c.get("method") == "monolithic" else "coupling"
