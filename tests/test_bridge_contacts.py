@@ -4,10 +4,13 @@ single-force closed forms (MODEL.md section 11) and against ``Bridge.fmu``."""
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
+import subprocess
 import warnings
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,6 +26,7 @@ from cbv_cosim.bridge.beam import BridgeModes, ContactLoad, ContactSet, ModalBea
 from cbv_cosim.fmu_build import builder, cache
 from cbv_cosim.system import bridge_model
 
+HERE = Path(__file__).resolve().parent
 K = 3
 MODEL = bridge_model(K)  # "Bridge_K3"
 QUANTITIES_IN = ("x", "v", "Fz", "My")
@@ -238,6 +242,51 @@ def test_k3_state_get_set_and_serialization_repeat_bit_for_bit(unzipped):
     fresh.fmu.freeFMUstate(restored)
     np.testing.assert_array_equal(run(fresh), first)
     fresh.close()
+
+
+@pytest.mark.skipif(bool(builder.native_limitation()),
+                    reason=builder.native_limitation() or "-")
+def test_k3_runs_in_a_plain_c_host_as_in_fmpy(unzipped, tmp_path):
+    """The native layer of Bridge_K3.fmu: a C host (no Python, no LD_PRELOAD) steps it
+    under constant loads on contacts 2 and 3 as fmpy does, to rounding."""
+    compiler = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if compiler is None:
+        pytest.skip("no C compiler to build the host")
+    host = tmp_path / "fmi2_host"
+    subprocess.run([compiler, "-O1", "-Wall", "-Werror", "-o", str(host),
+                    str(HERE / "fmi2_host.c"), "-ldl"], check=True, capture_output=True)
+    folder = unzipped[MODEL]
+    md = read_model_description(folder)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    parameters = {"damping_ratio": 0.01}
+    loads = {"contact[2].x": 10.0, "contact[2].v": 4.0, "contact[2].Fz": 5.0e5,
+             "contact[3].x": 20.0, "contact[3].My": 1.0e4}
+    recorded = ["contact[1].slope", "contact[2].w", "contact[2].slope_rate",
+                "contact[3].w_rate", "sensor.w", "sensor.a"]
+    lines = [f"fmu bridge {folder} {MODEL} {md.guid}"]
+    lines += [f"param bridge R {vr[n]} {value!r}" for n, value in {**parameters,
+                                                                   **loads}.items()]
+    lines += [f"record bridge {vr[n]}" for n in recorded]
+    config = tmp_path / "system.txt"
+    config.write_text("\n".join(lines) + "\n")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("LD_PRELOAD", "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    run = subprocess.run([str(host), str(config), "0.2", "0.001"], capture_output=True,
+                         text=True, env=env, timeout=120)
+    assert run.returncode == 0, run.stderr
+    c_rows = np.array([[float(x) for x in line.split()] for line in run.stdout.splitlines()])
+
+    fmu = Bridge(folder).start(parameters, loads)
+    rows = []
+    for _ in range(200):
+        fmu.step({}, 1e-3)
+        rows.append([fmu.t, *fmu.get(recorded)])
+    fmu.close()
+    rows = np.array(rows)
+    assert c_rows.shape == rows.shape
+    assert np.all(np.max(np.abs(rows[:, 1:]), axis=0) > 0)
+    scale = np.max(np.abs(rows), axis=0)
+    assert np.max(np.abs(c_rows - rows) / scale) <= 1e-12
 
 
 # -- physics ----------------------------------------------------------------------------
