@@ -150,7 +150,7 @@ class BridgeModes:
         self._T = np.zeros((3 * m, 3 * m))
         self._B = np.zeros((3 * m, m))
         self._shape_cache: dict[float, np.ndarray] = {}
-        self._set_cache: dict[bytes, np.ndarray] = {}
+        self._set_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def get_state(self) -> dict:
         return {"t": self.t, "q": self.q.copy(), "q_rate": self.q_rate.copy(),
