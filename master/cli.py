@@ -123,13 +123,24 @@ def main() -> None:
 @click.option("--contacts", "contacts", multiple=True, type=click.IntRange(min=1),
               metavar="K", help="Also write Bridge_K<K>.fmu, the bridge with K contact "
               "points (repeatable; 1 is Bridge.fmu, always written).")
-def build(out_dir: Path, contacts: tuple[int, ...]) -> None:
+@click.option("--scenario", "scenario_file", metavar="SCENARIO.toml",
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="Write the system files of this scenario (its vehicles, parameters, "
+              "roads, step and stop time) instead of PT1's; builds the bridge it needs.")
+@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE",
+              help="Override a key of the system files' scenario (repeatable).")
+def build(out_dir: Path, contacts: tuple[int, ...], scenario_file: Path | None,
+          overrides: tuple[str, ...]) -> None:
     """Write VehicleTire.fmu and Bridge.fmu (and the system description files)."""
+    # The scenario first: a wrong one is refused before anything is built.
+    scenario = load_scenario(scenario_file, overrides) if scenario_file or overrides else None
+    if scenario is not None:
+        contacts = (*contacts, len(scenario.fleet))
     written = dict(build_fmus(out_dir, contacts) or {})
     if native_limitation():
         click.echo(f"cbv build: note: {native_limitation()}", err=True)
     # The system files embed the FMUs just built: write them after every build.
-    written.update(write_system_files(out_dir))
+    written.update(write_system_files(out_dir, scenario=scenario))
     for name, path in written.items():
         click.echo(f"{name}: {path}")
 

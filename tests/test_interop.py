@@ -46,10 +46,10 @@ from cbv_cosim.roughness import road_for_scenario
 from cbv_cosim.scenario import Scenario
 from cbv_cosim.solvers.cosim.coupled import Coupled
 from cbv_cosim.solvers.cosim.fmu_runner import FmuRunner
-from cbv_cosim.solvers.cosim.master import RECORD, solve_cosim
+from cbv_cosim.solvers.cosim.master import _records, solve_cosim
 from cbv_cosim.solvers.cosim.schemes import Jacobi
 from cbv_cosim.solvers.monolithic import solve_monolithic
-from cbv_cosim.system import BRIDGE_MODEL, VEHICLE_MODEL, coupled_system
+from cbv_cosim.system import System, coupled_system
 from cbv_cosim.vehicle_tire.road import read_road_csv
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,34 +113,44 @@ def monolithic(road):
     return solve_monolithic(_scenario(), road)
 
 
-def jacobi_from_zero(fmu_dir: Path, work: Path) -> dict[str, np.ndarray]:
+def jacobi_from_zero(scenario: Scenario, system: System, fmu_dir: Path,
+                     work: Path) -> dict[str, np.ndarray]:
     """The master's explicit Jacobi step started as fmpy's ``simulate_ssp`` starts:
     each FMU initialized on its own, every coupling value 0 for the first step.
-    Columns at t = dt, 2 dt, ..., as the master's."""
-    s = _scenario()
-    system = coupled_system(s, str(fmu_dir / ROAD_FILE))
-    vehicle = FmuRunner(fmu_dir / "VehicleTire.fmu", "vehicle", work / "vehicle")
-    bridge = FmuRunner(fmu_dir / "Bridge.fmu", "bridge", work / "bridge")
+    Columns (the master's names) at t = dt, 2 dt, ..., as the master's."""
+    runners = {i.name: FmuRunner(fmu_dir / f"{i.model}.fmu", i.name, work / i.name)
+               for i in system}
     try:
-        c = Coupled(system, {"vehicle": vehicle, "bridge": bridge})
-        for runner, instance in ((vehicle, "vehicle"), (bridge, "bridge")):
-            runner.setup(0.0, s.stop_time)  # the stop time only bounds the road check
-            runner.set_parameters(system.instance(instance).parameters)
+        c = Coupled(system, runners)
+        for instance in system:
+            runner = runners[instance.name]
+            runner.setup(0.0, scenario.stop_time)  # the stop time only bounds the road check
+            runner.set_parameters(instance.parameters)
             runner.enter_initialization()
             runner.exit_initialization()
         scheme = Jacobi()
-        x = np.zeros(8)
-        v_rec = vehicle.signals(list(RECORD[VEHICLE_MODEL]))
-        b_rec = bridge.signals(list(RECORD[BRIDGE_MODEL]))
+        x = np.zeros_like(scheme.initial(c))
+        reads, names = [], ["t"]
+        for instance in system:
+            reals, integers = _records(system, instance)
+            runner = runners[instance.name]
+            reads.append((runner, runner.signals(list(reals)),
+                          runner.integer_signals(list(integers)) if integers else None))
+            names += [*reals.values(), *integers.values()]
+        dt = scenario.simulation.dt
         rows = []
-        for n in range(s.n_steps):
-            x = scheme.evaluate(c, n * DT, DT, x)
-            rows.append([(n + 1) * DT, *vehicle.read(v_rec), *bridge.read(b_rec)])
+        for n in range(scenario.n_steps):
+            x = scheme.evaluate(c, n * dt, dt, x)
+            row = [(n + 1) * dt]
+            for runner, real, integer in reads:
+                row += list(runner.read(real))
+                if integer is not None:
+                    row += list(runner.read_integers(integer))
+            rows.append(row)
     finally:
-        vehicle.close()
-        bridge.close()
-    table = np.array(rows)
-    names = ["t", *RECORD[VEHICLE_MODEL].values(), *RECORD[BRIDGE_MODEL].values()]
+        for runner in runners.values():
+            runner.close()
+    table = np.array(rows, dtype=float)
     return {name: table[:, j] for j, name in enumerate(names)}
 
 
@@ -279,7 +289,9 @@ def test_fmpy_simulate_ssp_is_jacobi_from_zero_coupling_data(system_dir, master,
     # Row k holds the values at the end of the step that starts at result["time"][k].
     np.testing.assert_allclose(result["time"] + DT, master["t"][1:], rtol=0, atol=1e-12)
     columns = {name: result[f"{i}.{v}"] for name, (i, v) in COMPARED.items()}
-    reference = jacobi_from_zero(system_dir, tmp_path)
+    s = _scenario()
+    reference = jacobi_from_zero(s, coupled_system(s, str(system_dir / ROAD_FILE)), system_dir,
+                                 tmp_path)
     for name in COMPARED:
         assert _rel(columns[name], reference[name]) <= AGREE, name
     # The unloaded first step, against the master's start: measured 2.6e-5 and 3.2e-5.

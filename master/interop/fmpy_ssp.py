@@ -4,8 +4,8 @@ fmpy 0.3's ``simulate_ssp`` reads and validates the SSD but leaves two things to
 its caller (see FMPy issue #234): it does not apply the SSD's parameter
 bindings, only a ``parameter_set`` argument whose names are hierarchical
 (``vehicle.m_v``), and it sets Real, Integer and Boolean values only, raising
-``Unsupported type: String`` for the vehicle's ``tire_model``, ``road_file`` and
-``initial_state``. :func:`ssp_parameter_set` gives the first from the package's
+``Unsupported type: String`` for the vehicle's ``tire_model``, ``road_file``,
+``initial_state`` and ``direction``. :func:`ssp_parameter_set` gives the first from the package's
 own ``.ssv`` files; :func:`string_parameters` adds the second for the duration
 of a ``with`` block. Nothing else of fmpy's algorithm is changed.
 

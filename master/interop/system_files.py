@@ -18,6 +18,14 @@ files give the absolute path of ``road.csv`` beside them, which works wherever a
 tool unpacks the package; ``CBV.ssp`` also carries the same profile as
 ``resources/road.csv``, so that a copy moved elsewhere can be pointed at it
 (or the files rewritten with :func:`write_system_files`).
+
+Several vehicles (MODEL.md section 12): the instances ``v1`` .. ``vN`` of
+``VehicleTire`` and ``bridge`` of ``Bridge_K<N>``, vehicle ``j`` on contact point
+``j``. Each vehicle has its own configured copy in the package
+(``resources/VehicleTire_v<j>.fmu``), and each lane its road file: ``road.csv``
+for the first, ``road2.csv``, ``road3.csv`` ... for the others in the order their
+first vehicle comes, read by every vehicle of the lane. One vehicle gives the
+files as before: instance ``vehicle``, ``resources/VehicleTire.fmu``, ``road.csv``.
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ import re
 import shutil
 import uuid
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -38,9 +46,9 @@ from xml.sax.saxutils import escape
 from fmpy import read_model_description
 
 from cbv_cosim.errors import InputError
-from cbv_cosim.roughness import road_for_scenario
+from cbv_cosim.roughness import vehicle_roads
 from cbv_cosim.scenario import Scenario
-from cbv_cosim.system import System, coupled_system
+from cbv_cosim.system import VEHICLE_MODEL, System, coupled_system
 from cbv_cosim.vehicle_tire.road import read_road_csv, write_road_csv
 
 SSP_FILE = "CBV.ssp"
@@ -72,6 +80,21 @@ def _text(value: object) -> str:
     if isinstance(value, float):
         return repr(value)
     return str(value)
+
+
+def ssp_source(system: System, instance) -> str:
+    """Where ``instance``'s configured FMU sits in the package: ``resources/<model>.fmu``,
+    or ``resources/VehicleTire_<name>.fmu`` for each of several vehicles (one copy per
+    vehicle: their parameters differ)."""
+    vehicles = sum(1 for i in system if i.model == VEHICLE_MODEL)
+    if instance.model == VEHICLE_MODEL and vehicles > 1:
+        return f"resources/{instance.model}_{instance.name}.fmu"
+    return f"resources/{instance.model}.fmu"
+
+
+def road_name(lane: int) -> str:
+    """The road file of lane ``lane`` (1, 2, ...): ``road.csv``, ``road2.csv``, ..."""
+    return ROAD_FILE if lane == 1 else f"road{lane}.csv"
 
 
 def _descriptions(fmu_dir: Path, system: System) -> dict[str, object]:
@@ -110,16 +133,23 @@ def _ssv(name: str, values: dict[str, object], variables: dict[str, object]) -> 
 def _ssd(system_data: System, descriptions: dict, stop_time: float, dt: float) -> bytes:
     root = ET.Element(_q(SSD_NS, "SystemStructureDescription"), version="1.0", name=SYSTEM_NAME,
                       generationTool="cbv-cosim")
+    vehicles = [i.name for i in system_data if i.model == VEHICLE_MODEL]
+    if len(vehicles) == 1:
+        what = "Quarter car on a tire footprint (VehicleTire) crossing a modal bridge (Bridge)"
+    else:
+        bridge = next(i.model for i in system_data if i.model != VEHICLE_MODEL)
+        what = (f"{len(vehicles)} quarter cars on tire footprints (VehicleTire: "
+                f"{', '.join(vehicles)}) crossing a modal bridge with as many contact points "
+                f"({bridge}), vehicle j on contact[j]")
     system = ET.SubElement(root, _q(SSD_NS, "System"), name=SYSTEM_NAME, description=(
-        "Quarter car on a tire footprint (VehicleTire) crossing a modal bridge (Bridge); "
-        "contact kinematics and load exchanged every communication step"))
+        f"{what}; contact kinematics and load exchanged every communication step"))
     elements = ET.SubElement(system, _q(SSD_NS, "Elements"))
     units: dict[str, object] = {}
     for instance in system_data:
         description = descriptions[instance.name]
         component = ET.SubElement(
             elements, _q(SSD_NS, "Component"), name=instance.name,
-            type="application/x-fmu-sharedlibrary", source=f"resources/{instance.model}.fmu")
+            type="application/x-fmu-sharedlibrary", source=ssp_source(system_data, instance))
         connectors = ET.SubElement(component, _q(SSD_NS, "Connectors"))
         for v in description.modelVariables:
             if v.causality not in _KINDS:
@@ -207,25 +237,27 @@ def _with_start(text: str, name: str, value: str) -> str:
 
 
 def write_ssp(path: Path, fmu_dir: Path, system: System, descriptions: dict,
-              road: Path | None, stop_time: float, dt: float) -> Path:
+              road: Path | Sequence[Path] | None, stop_time: float, dt: float) -> Path:
     """Write the SSP package: SystemStructure.ssd, the FMUs configured for the system
-    (:func:`configured_fmu`), the .ssv files, the road."""
+    (:func:`configured_fmu`), the .ssv files, the road files (``road``: one, or those
+    of the lanes in order) as ``resources/<name>``."""
     members = {"SystemStructure.ssd": _ssd(system, descriptions, stop_time, dt)}
     for instance in system:
         variables = _variables(descriptions[instance.name], instance.parameters)
         # One set name for all: ecos merges equally named sets into one it can apply.
         members[f"resources/{instance.name}.ssv"] = _ssv(SYSTEM_NAME, instance.parameters,
                                                          variables)
-    fmus = {f"resources/{i.model}.fmu": configured_fmu(fmu_dir / f"{i.model}.fmu", i.parameters)
+    fmus = {ssp_source(system, i): configured_fmu(fmu_dir / f"{i.model}.fmu", i.parameters)
             for i in system}
+    roads = [] if road is None else [road] if isinstance(road, str | Path) else list(road)
     with _atomic(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         for name, data in members.items():
             zf.writestr(name, data)
         for name, data in fmus.items():
             # FMUs are zip files already: stored, not compressed twice.
             zf.writestr(name, data, compress_type=zipfile.ZIP_STORED)
-        if road is not None:
-            zf.write(road, f"resources/{ROAD_FILE}")
+        for file in roads:
+            zf.write(file, f"resources/{Path(file).name}")
     return path
 
 
@@ -268,44 +300,71 @@ def write_osp(path: Path, system: System, descriptions: dict, stop_time: float,
 
 # -- the front door -----------------------------------------------------------------------
 def write_system_files(
-    fmu_dir: Path, road_file: Path | None = None, scenario: Scenario | None = None
+    fmu_dir: Path, road_file: Path | Sequence[Path] | None = None,
+    scenario: Scenario | None = None,
 ) -> dict[str, Path]:
-    """Write ``CBV.ssp``, ``OspSystemStructure.xml`` and ``road.csv`` beside the FMUs.
+    """Write ``CBV.ssp``, ``OspSystemStructure.xml`` and the road files beside the FMUs.
 
     ``scenario`` (default: the paper's PT1 case, :class:`Scenario`) gives the
-    parameters, the stop time and the step size; ``road_file`` is an ``x,z`` CSV to
-    use instead of the scenario's road (generated with :func:`road_for_scenario`;
-    none for a flat road). Returns ``{"ssp": .., "osp": .., "road": ..}``.
+    vehicles, the parameters, the stop time and the step size; the FMUs its system
+    needs (``VehicleTire.fmu`` and ``Bridge.fmu``, or ``Bridge_K<N>.fmu`` for N
+    vehicles) must be in ``fmu_dir``. ``road_file`` is an ``x,z`` CSV every vehicle
+    reads, or one per vehicle, instead of the scenario's roads (one profile per lane,
+    :func:`~cbv_cosim.roughness.vehicle_roads`; none for a flat lane). Returns
+    ``{"ssp": .., "osp": .., "road": .., "road2": .., ...}``, a road file per lane
+    that is not flat.
     """
     fmu_dir = Path(fmu_dir).resolve()
     s = Scenario() if scenario is None else scenario
-    road = _write_road(fmu_dir, s, None if road_file is None else Path(road_file))
-    system = coupled_system(s, "" if road is None else str(road))
+    lanes = _write_roads(fmu_dir, s, road_file)
+    system = coupled_system(s, ["" if file is None else str(file) for file in lanes])
     descriptions = _descriptions(fmu_dir, system)
     stop_time, dt = s.stop_time, s.simulation.dt
+    roads = list(dict.fromkeys(file for file in lanes if file is not None))
     written = {
-        "ssp": write_ssp(fmu_dir / SSP_FILE, fmu_dir, system, descriptions, road, stop_time, dt),
+        "ssp": write_ssp(fmu_dir / SSP_FILE, fmu_dir, system, descriptions, roads, stop_time,
+                         dt),
         "osp": write_osp(fmu_dir / OSP_FILE, system, descriptions, stop_time, dt),
     }
-    if road is not None:
-        written["road"] = road
+    written.update({file.stem: file for file in roads})
     return written
 
 
-def _write_road(fmu_dir: Path, s: Scenario, road_file: Path | None) -> Path | None:
-    target = fmu_dir / ROAD_FILE
-    if road_file is not None:
-        read_road_csv(road_file)  # refuse a malformed profile here, not in another tool
-        if road_file.resolve() != target:
-            shutil.copyfile(road_file, target)
-        return target
-    if s.road.type == "flat":
-        target.unlink(missing_ok=True)
-        return None
-    profile = road_for_scenario(s)
-    with _atomic(target) as tmp:
-        write_road_csv(tmp, profile.x, profile.z)
-    return target
+def _write_roads(fmu_dir: Path, s: Scenario, road_file) -> list[Path | None]:
+    """Each vehicle's road file beside the FMUs (None: a flat road), one per lane; the
+    files of lanes gone since an earlier export are removed."""
+    fleet = s.fleet
+    if road_file is None:
+        # The scenario's lanes: vehicle_roads gives the same object to a lane's vehicles.
+        sources = [None if s.road_of(spec).type == "flat" else profile
+                   for spec, profile in zip(fleet, vehicle_roads(s), strict=True)]
+        keys = [None if x is None else id(x) for x in sources]
+    else:
+        given = [road_file] * len(fleet) if isinstance(road_file, str | Path) \
+            else list(road_file)
+        if len(given) != len(fleet):
+            raise InputError(f"{len(given)} road files for {len(fleet)} vehicles")
+        sources = [Path(file).resolve() for file in given]
+        keys = sources
+    lanes: dict[object, Path] = {}
+    for key, source in zip(keys, sources, strict=True):
+        if key is None or key in lanes:
+            continue
+        target = lanes[key] = fmu_dir / road_name(len(lanes) + 1)
+        if isinstance(source, Path):
+            read_road_csv(source)  # refuse a malformed profile here, not in another tool
+            if source != target:
+                shutil.copyfile(source, target)
+        else:
+            with _atomic(target) as tmp:
+                write_road_csv(tmp, source.x, source.z)
+    # road.csv of a road now flat, road<k>.csv of lanes no longer there (not an input).
+    lane = len(lanes) + 1
+    while lane == 1 or (fmu_dir / road_name(lane)).exists():
+        if fmu_dir / road_name(lane) not in sources:
+            (fmu_dir / road_name(lane)).unlink(missing_ok=True)
+        lane += 1
+    return [None if key is None else lanes[key] for key in keys]
 
 
 @contextmanager
@@ -326,6 +385,6 @@ def _xml_bytes(root: ET.Element) -> bytes:
 
 
 __all__ = [
-    "OSP_FILE", "ROAD_FILE", "SSP_FILE", "configured_fmu",
+    "OSP_FILE", "ROAD_FILE", "SSP_FILE", "configured_fmu", "road_name", "ssp_source",
     "write_osp", "write_ssp", "write_system_files",
 ]
