@@ -35,7 +35,8 @@ CONTRACT = {
     "VehicleTire": {
         "parameter": {"m_v", "m_t", "k_s", "c_s", "k_t", "c_t", "g", "speed", "x_start",
                       "tire_model", "n_springs", "footprint_length", "tire_radius",
-                      "spring_exponent", "road_file", "initial_state", "bridge_length"},
+                      "spring_exponent", "road_file", "initial_state", "bridge_length",
+                      "direction"},
         "input": {"contact.w", "contact.slope", "contact.w_rate", "contact.slope_rate"},
         "output": {"contact.x", "contact.v", "contact.Fz", "contact.My", "contact.Fx",
                    "contact.stiffness", "contact.n_active", "u_v", "v_v", "a_v", "u_t", "v_t",

@@ -16,7 +16,7 @@ from cbv_cosim.bench.road import profile_generation_seconds
 from cbv_cosim.fmu_build.builder import native_limitation
 from cbv_cosim.fmu_build.cache import ensure_fmus
 from cbv_cosim.roughness import road_for_scenario
-from cbv_cosim.scenario import Scenario
+from cbv_cosim.scenario import Scenario, VehicleSpec, validate
 from cbv_cosim.solvers.cosim.master import solve_cosim
 from cbv_cosim.solvers.monolithic import solve_monolithic
 
@@ -181,6 +181,43 @@ def cosim_pt2() -> Table:
     return _cosim_table("Co-simulation, PT2 (class A, 20 m/s, 1.25 s)", s)
 
 
+TRAFFIC_VEHICLES = 4
+TRAFFIC_HEADWAY = 6.0  # m between contact centres: a platoon, all on the span by 3.6 s
+TRAFFIC_REPEATS = 2
+
+
+def traffic_pt1() -> Table:
+    """Four RNMST-250 vehicles on PT1 (a platoon at 6 m headway) against one, implicit
+    co-simulation over the same 5 s, alternated in this run (MODEL.md section 12)."""
+    title = (f"Traffic, PT1: {TRAFFIC_VEHICLES} RNMST-250 vehicles at {TRAFFIC_HEADWAY:g} m "
+             "headway over one, implicit, 5 s")
+    one = pt1_scenario("implicit")
+    four = validate(replace(one, simulation=replace(one.simulation, stop_time=one.stop_time),
+                            vehicles=tuple(
+                                VehicleSpec(replace(one.vehicle, x_start=-TRAFFIC_HEADWAY * j),
+                                            one.tire) for j in range(TRAFFIC_VEHICLES))))
+    fmu_dir = ensure_fmus(None, contacts=TRAFFIC_VEHICLES)
+    ensure_fmus(fmu_dir)
+    times: dict[str, list[float]] = {"one": [], "four": []}
+    iterations: dict[str, float] = {}
+    for _ in range(TRAFFIC_REPEATS):
+        for name, s in (("one", one), ("four", four)):
+            res = solve_cosim(s, None if name == "four" else road_for_scenario(s),
+                              fmu_dir=fmu_dir)
+            times[name].append(res.wall_time_s)
+            iterations[name] = res.coupling["iterations_mean"]
+    med = {name: statistics.median(t) for name, t in times.items()}
+    return Table(title, [
+        Row("one vehicle, wall time", med["one"]),
+        Row(f"{TRAFFIC_VEHICLES} vehicles, wall time", med["four"]),
+        Row(f"{TRAFFIC_VEHICLES} vehicles / one, wall time", med["four"] / med["one"], 3.5,
+            unit="x"),
+        Row(f"{TRAFFIC_VEHICLES} vehicles / one, iterations per step",
+            iterations["four"] / iterations["one"], 1.2, unit="x",
+            note=f"{iterations['four']:.3f} / {iterations['one']:.3f}"),
+    ])
+
+
 SECTIONS: list[Callable[[], Table]] = [
     road_generation,
     monolithic_pt1,
@@ -189,6 +226,7 @@ SECTIONS: list[Callable[[], Table]] = [
     bridge_contacts,
     cosim_pt1,
     cosim_pt2,
+    traffic_pt1,
 ]
 
 

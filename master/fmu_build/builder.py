@@ -212,7 +212,7 @@ def build_fmus(out_dir: Path, contacts: Iterable[int] = (),
     On Linux each FMU gets the native layer (:mod:`.native`) that lets hosts
     without Python run it; where it cannot be built, :func:`native_limitation`
     says why and the FMUs are pythonfmu's alone."""
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()  # the build runs in its own folder
     specs = fmu_specs(contacts)
     if models is not None:
         wanted = set(models)
