@@ -7,7 +7,7 @@ import pytest
 
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.common.newmark import Newmark
-from cbv_cosim.vehicle_tire import vehicle as vehicle_module
+from cbv_cosim.vehicle_tire import wheel as wheel_module
 from cbv_cosim.vehicle_tire.contact import make_contact
 from cbv_cosim.vehicle_tire.quarter_car import QuarterCar
 from cbv_cosim.vehicle_tire.road import RoadProfile
@@ -171,7 +171,7 @@ def test_moment_and_load_of_the_springs_on_the_bridge():
 
 
 def test_convergence_error_names_the_time(monkeypatch):
-    monkeypatch.setattr(vehicle_module, "NEWTON_MAX_ITER", 1)
+    monkeypatch.setattr(wheel_module, "NEWTON_MAX_ITER", 1)
     veh = make_vehicle("RNMST", 25, harmonic_road(1e-3, 3.0, -2.0, 5.0))
     veh.initialize("static")
     dt = 1e-3
