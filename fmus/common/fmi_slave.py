@@ -81,6 +81,10 @@ UNITS: dict[str, dict[str, int]] = {
     "m2": {"m": 2},
     "m4": {"m": 4},
     "kg/m3": {"kg": 1, "m": -3},
+    "kg.m2": {"kg": 1, "m": 2},
+    "rad": {"rad": 1},
+    "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
 }
 
 # Relative tolerance on the communication point a master passes to doStep.

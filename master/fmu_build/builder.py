@@ -1,5 +1,5 @@
-"""Build ``VehicleTire.fmu`` and ``Bridge.fmu`` (and, on request, ``Bridge_K<K>.fmu``,
-the bridge with K contact points) from the installed physics.
+"""Build ``VehicleTire.fmu``, ``Bridge.fmu`` and ``HalfCar.fmu`` (and, on request,
+``Bridge_K<K>.fmu``, the bridge with K contact points) from the installed physics.
 
 Each FMU bundles its physics folder and ``common/`` (the shared Newmark, errors
 and FMI glue) under a top-level package of its own, ``cbv_vehicletire``,
@@ -56,6 +56,7 @@ class FmuSpec:
     physics: str  # the physics folder, as a subpackage of cbv_cosim and of `package`
     slave_class: str  # defined in <physics>/fmu.py
     config: str = ""  # <physics>/build_config.py in the bundle; empty: the installed one
+    uses: tuple[str, ...] = ()  # further physics folders it imports (relatively), bundled too
 
     @property
     def entry_module(self) -> str:
@@ -70,6 +71,8 @@ class FmuSpec:
 FMUS = (
     FmuSpec("VehicleTire", "cbv_vehicletire", "vehicle_tire", "VehicleTireSlave"),
     FmuSpec("Bridge", "cbv_bridge", "bridge", "BridgeSlave"),
+    # The half car's tires, road and footprint are the VehicleTire FMU's own modules.
+    FmuSpec("HalfCar", "cbv_halfcar", "half_car", "HalfCarSlave", uses=("vehicle_tire",)),
 )
 CONFIG_MODULE = "build_config.py"
 
@@ -137,7 +140,7 @@ def _bundle(spec: FmuSpec) -> dict[str, bytes]:
             f'bundled under a name of their own."""\n'
         ).encode(),
     }
-    for sub in (spec.physics, "common"):
+    for sub in (spec.physics, *spec.uses, "common"):
         for path in sorted(package_dir(sub).glob("*.py")):
             files[f"{spec.package}/{sub}/{path.name}"] = path.read_bytes()
     if spec.config:
