@@ -12,12 +12,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..common.errors import ConvergenceError, ModelError
+from ..common.errors import ModelError
 from ..common.newmark import Newmark
 from .contact import ContactForces, ContactModel
 from .quarter_car import QuarterCar
 from .road import RoadProfile
-from .wheel import NEWTON_TOL, WheelSolver
+from .wheel import WheelSolver
 
 
 @dataclass(slots=True)
@@ -219,35 +219,9 @@ class VehicleTire:
         return F / np.diag(self.M)
 
     def static_wheel(self, h: np.ndarray) -> float:
-        """Wheel position where the springs carry the vehicle's weight on heights ``h``.
-
-        The spring law is monotone in ``u_t``, so Newton safeguarded by a bracket
-        always converges (MODEL.md section 7).
-        """
-        weight = self.car.weight
-        zero = np.zeros_like(h)
-        # Bracket: at the highest road point nothing is compressed (F = 0 < W);
-        # low enough, the centre spring alone carries W.
-        hi = float(h.max())
-        kn, p = self.contact.kn, self.contact.exponent
-        lo = float(h.min()) - (weight / kn) ** (1.0 / p) - 1e-9
-        u = hi - (weight / self.contact.k_t) ** (1.0 / p)
-        u = min(max(u, lo), hi)
-        for _ in range(200):
-            res = self._forces(u, 0.0, h, zero)
-            g = res.Fz - weight
-            if g > 0:
-                lo = u
-            else:
-                hi = u
-            step = g / res.stiffness if res.stiffness > 0 else np.inf
-            u_new = u + step
-            if not (lo < u_new < hi):
-                u_new = 0.5 * (lo + hi)
-            if abs(u_new - u) <= NEWTON_TOL:
-                return u_new
-            u = u_new
-        raise ConvergenceError("static equilibrium of the tire did not converge", 0.0)
+        """Wheel position where the springs carry the vehicle's weight on heights ``h``
+        (MODEL.md section 7)."""
+        return self.wheel.static(h, self.car.weight)
 
     def initialize(self, initial_state: str = "static", bridge: BridgeKinematics | None = None):
         """Set the state at ``t = 0`` and its consistent accelerations."""

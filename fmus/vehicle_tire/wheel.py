@@ -24,6 +24,37 @@ class WheelSolver:
     def __init__(self, contact: ContactModel):
         self.contact = contact
 
+    def static(self, h: np.ndarray, weight: float) -> float:
+        """Wheel position where the springs carry ``weight`` on the heights ``h``.
+
+        The spring law is monotone in ``u_t``, so Newton safeguarded by a bracket
+        always converges (MODEL.md section 7).
+        """
+        contact = self.contact
+        zero = np.zeros_like(h)
+        # Bracket: at the highest road point nothing is compressed (F = 0 < W);
+        # low enough, the centre spring alone carries W.
+        hi = float(h.max())
+        kn, p = contact.kn, contact.exponent
+        lo = float(h.min()) - (weight / kn) ** (1.0 / p) - 1e-9
+        u = hi - (weight / contact.k_t) ** (1.0 / p)
+        u = min(max(u, lo), hi)
+        for _ in range(200):
+            res = contact.evaluate(u, 0.0, h, zero)
+            g = res.Fz - weight
+            if g > 0:
+                lo = u
+            else:
+                hi = u
+            step = g / res.stiffness if res.stiffness > 0 else np.inf
+            u_new = u + step
+            if not (lo < u_new < hi):
+                u_new = 0.5 * (lo + hi)
+            if abs(u_new - u) <= NEWTON_TOL:
+                return u_new
+            u = u_new
+        raise ConvergenceError("static equilibrium of the tire did not converge", 0.0)
+
     def solve(self, road: RoadUnderSprings, S: float, bb: float, c0: float, hv: float,
               u_start: float, u_pred: float, t_new: float) -> tuple[float, ContactForces]:
         """The root of ``R(u) = S u - bb - Fz(u, c0 u + hv)``: the wheel displacement at the
