@@ -108,6 +108,30 @@ class CouplingConfig:
 
 
 @dataclass(frozen=True)
+class HalfCarConfig:
+    """A half car's body and axles (MODEL.md section 14); defaults: the paper's quarter
+    car split over two axles 4 m apart, dynamic index 0.8."""
+
+    m_b: float = 4.8e4
+    I_b: float = 1.536e5
+    a_1: float = 2.0
+    a_2: float = 2.0
+    k_s1: float = 4.57e7
+    c_s1: float = 2.62e5
+    m_t1: float = 6.0e3
+    k_s2: float = 4.57e7
+    c_s2: float = 2.62e5
+    m_t2: float = 6.0e3
+
+    @property
+    def wheelbase(self) -> float:
+        return self.a_1 + self.a_2
+
+
+VEHICLE_TYPES = ("quarter_car", "half_car")  # the built-in kinds of vehicle
+
+
+@dataclass(frozen=True)
 class VehicleSpec:
     """One vehicle of the traffic (MODEL.md section 12): its quarter car, its tire and
     the road of its lane (None: the scenario's ``[road]``)."""
@@ -115,6 +139,24 @@ class VehicleSpec:
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     tire: TireConfig = field(default_factory=TireConfig)
     road: RoadConfig | None = None
+    half_car: HalfCarConfig | None = None  # a half car (its tire is the front axle's)
+    tire2: TireConfig | None = None  # a half car's rear tire
+
+    @property
+    def kind(self) -> str:
+        return "quarter_car" if self.half_car is None else "half_car"
+
+    @property
+    def wheelbase(self) -> float:
+        """How far the last contact point is behind the first (0: one contact point)."""
+        return 0.0 if self.half_car is None else self.half_car.wheelbase
+
+    @property
+    def tires(self) -> tuple[TireConfig, ...]:
+        """The tire of each contact point, front first."""
+        if self.half_car is None:
+            return (self.tire,)
+        return (self.tire, self.tire if self.tire2 is None else self.tire2)
 
 
 @dataclass(frozen=True)
@@ -144,8 +186,9 @@ class Scenario:
         if s is None:
             # Until the last contact centre is over the support it leaves by.
             L = self.bridge.length
-            return max(((L if v.sign > 0 else 0.0) - v.x_start) / v.velocity
-                       for v in (spec.vehicle for spec in self.fleet))
+            return max(((L if s.vehicle.sign > 0 else 0.0) - s.vehicle.x_start
+                        + s.vehicle.sign * s.wheelbase) / s.vehicle.velocity
+                       for s in self.fleet)
         return s
 
     @property
@@ -247,15 +290,23 @@ def _table(keys: Mapping[str, dict]) -> dict:
 
 
 _VEHICLE_KEYS = {**_SECTION_SCHEMAS["vehicle"], **_POSITION_KEYS}
+QUARTER_CAR_KEYS = ("m_v", "m_t", "k_s", "c_s")  # a quarter car's own (not a half car's)
+HALF_CAR_SCHEMA = {
+    "m_b": _POSITIVE, "I_b": _POSITIVE, "a_1": _POSITIVE, "a_2": _POSITIVE,
+    "k_s1": _POSITIVE, "c_s1": _NON_NEGATIVE, "m_t1": _POSITIVE,
+    "k_s2": _POSITIVE, "c_s2": _NON_NEGATIVE, "m_t2": _POSITIVE,
+}
 # A named type: vehicle and tire keys, no position.
 _TYPE_SCHEMA = _table({
     **{k: v for k, v in _SECTION_SCHEMAS["vehicle"].items() if k not in POSITION_KEYS},
-    "tire": _table(_SECTION_SCHEMAS["tire"]),
+    **HALF_CAR_SCHEMA, "type": _choice(*VEHICLE_TYPES),
+    "tire": _table(_SECTION_SCHEMAS["tire"]), "tire2": _table(_SECTION_SCHEMAS["tire"]),
 })
 # One [[vehicles]] table: the vehicle's keys, its type, its tire and its lane's road.
 VEHICLE_SCHEMA = _table({
-    **_VEHICLE_KEYS, "type": {"type": "string"},
-    "tire": _table(_SECTION_SCHEMAS["tire"]), "road": _table(_SECTION_SCHEMAS["road"]),
+    **_VEHICLE_KEYS, **HALF_CAR_SCHEMA, "type": {"type": "string"},
+    "tire": _table(_SECTION_SCHEMAS["tire"]), "tire2": _table(_SECTION_SCHEMAS["tire"]),
+    "road": _table(_SECTION_SCHEMAS["road"]),
 })
 
 SCHEMA: dict = {
@@ -409,14 +460,15 @@ def _check_vehicle(spec: VehicleSpec, road: RoadConfig, b: BridgeConfig, has_sto
                    where: tuple[str, str, str], origin: str) -> None:
     """The rules tying one vehicle's keys together; ``where``: the prefixes of its
     vehicle, tire and road keys (``vehicle``, ``tire``, ``road`` or ``vehicles[2]``, ...)."""
-    t, v = spec.tire, spec.vehicle
+    v = spec.vehicle
     vk, tk, rk = where
-    if t.model == "RNMST" and not t.footprint_length < 2.0 * t.radius:
-        raise ScenarioError(
-            f"{tk}.footprint_length = {t.footprint_length:g} must be < 2*{tk}.radius = "
-            f"{2.0 * t.radius:g} for RNMST (MODEL.md section 4){origin}",
-            f"{tk}.footprint_length",
-        )
+    for t, name in zip(spec.tires, (tk, f"{vk}.tire2"), strict=False):
+        if t.model == "RNMST" and not t.footprint_length < 2.0 * t.radius:
+            raise ScenarioError(
+                f"{name}.footprint_length = {t.footprint_length:g} must be < 2*{name}.radius "
+                f"= {2.0 * t.radius:g} for RNMST (MODEL.md section 4){origin}",
+                f"{name}.footprint_length",
+            )
     if not road.n_min < road.n_max:
         raise ScenarioError(
             f"{rk}.n_min = {road.n_min:g} must be < {rk}.n_max = {road.n_max:g}{origin}",
@@ -518,23 +570,45 @@ def _vehicle_list(data: Mapping[str, Any], tables: list[Mapping[str, Any]],
         key = f"vehicles[{j}]"
         origin = f" ({origins[j - 1]})" if origins[j - 1] else ""
         kind: Mapping[str, Any] = {}
-        if table.get("type") is not None:
-            name = table["type"]
+        name = table.get("type")
+        if name is not None and name not in VEHICLE_TYPES:
             if name not in types:
-                known = ", ".join(types) or "none defined"
+                known = ", ".join([*VEHICLE_TYPES, *types])
                 raise ScenarioError(
-                    f"{key}.type = {_fmt(name)} is not a [vehicle_types] entry ({known})"
-                    f"{did_you_mean(name, types)}{origin}", f"{key}.type")
+                    f"{key}.type = {_fmt(name)} is neither a vehicle type nor a "
+                    f"[vehicle_types] entry ({known}){did_you_mean(name, [*VEHICLE_TYPES, *types])}"
+                    f"{origin}", f"{key}.type")
             kind = types[name]
-        own = {k: v for k, v in table.items() if k not in ("type", "tire", "road")}
-        vehicle = {**base_vehicle, **{k: v for k, v in kind.items() if k != "tire"}, **own}
+        model = name if name in VEHICLE_TYPES else kind.get("type", "quarter_car")
+        nested = ("type", "tire", "tire2", "road")
+        own = {k: v for k, v in table.items() if k not in nested}
+        merged = {**{k: v for k, v in kind.items() if k not in nested}, **own}
+        wrong = QUARTER_CAR_KEYS if model == "half_car" else tuple(HALF_CAR_SCHEMA)
+        for k in wrong:
+            if k in merged:
+                has = ", ".join(HALF_CAR_SCHEMA) if model == "half_car" else \
+                    ", ".join(QUARTER_CAR_KEYS)
+                raise ScenarioError(
+                    f"{key}.{k} is not a key of a {model.replace('_', ' ')} (it has {has})"
+                    f"{origin}", f"{key}.{k}")
+        half = {k: merged.pop(k) for k in list(merged) if k in HALF_CAR_SCHEMA}
+        vehicle = {**base_vehicle, **merged}
+        if model == "half_car":  # the quarter car's masses of [vehicle] are not a half car's
+            vehicle = {k: v for k, v in vehicle.items() if k not in QUARTER_CAR_KEYS}
         tire = {**base_tire, **kind.get("tire", {}), **table.get("tire", {})}
+        tire2 = {**tire, **kind.get("tire2", {}), **table.get("tire2", {})}
+        if model != "half_car" and ("tire2" in table or "tire2" in kind):
+            raise ScenarioError(f"{key}.tire2 is the rear tire of a half car: set "
+                                f'{key}.type = "half_car"{origin}', f"{key}.tire2")
         road = None
         if "road" in table:
             road = _config("road", {**base_road, **table["road"]})
         specs.append(VehicleSpec(
             vehicle=_config("vehicle", _resolve_position(vehicle, length, key, origin)),
             tire=_config("tire", tire), road=road,
+            half_car=HalfCarConfig(**{k: float(v) for k, v in half.items()})
+            if model == "half_car" else None,
+            tire2=_config("tire", tire2) if model == "half_car" else None,
         ))
     return tuple(specs)
 
@@ -569,10 +643,10 @@ def _traffic_columns() -> dict[str, str]:
         types = types if isinstance(types, list) else [types]
         return next(t for t in types if t != "null")
 
-    columns = {k: kind(v) for k, v in _VEHICLE_KEYS.items()}
+    columns = {k: kind(v) for k, v in {**_VEHICLE_KEYS, **HALF_CAR_SCHEMA}.items()}
     columns["type"] = "string"
-    for section in ("tire", "road"):
-        columns.update({f"{section}.{k}": kind(v) for k, v in _SECTION_SCHEMAS[section].items()})
+    for section, keys in (("tire", "tire"), ("tire2", "tire"), ("road", "road")):
+        columns.update({f"{section}.{k}": kind(v) for k, v in _SECTION_SCHEMAS[keys].items()})
     return columns
 
 
@@ -619,6 +693,12 @@ def scenario_to_dict(s: Scenario) -> dict[str, Any]:
         for spec in s.vehicles:
             table = {**_section_dict("vehicle", spec.vehicle),
                      "tire": _section_dict("tire", spec.tire)}
+            if spec.half_car is not None:
+                for k in QUARTER_CAR_KEYS:
+                    del table[k]
+                table.update(type="half_car", **{f.name: getattr(spec.half_car, f.name)
+                                                 for f in fields(spec.half_car)})
+                table["tire2"] = _section_dict("tire", spec.tire2)
             if spec.road is not None:
                 table["road"] = _section_dict("road", spec.road)
             out["vehicles"].append(table)
