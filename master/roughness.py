@@ -213,10 +213,13 @@ def footprint_extent(scenario: Scenario, margin: float = ROAD_MARGIN,
     the vehicle (default: the scenario's first).
     """
     spec = scenario.fleet[0] if spec is None else spec
-    vehicle, tire = spec.vehicle, spec.tire
-    half = 0.0 if tire.model == "NSST" else 0.5 * tire.footprint_length
+    vehicle = spec.vehicle
+    half = max(0.0 if t.model == "NSST" else 0.5 * t.footprint_length for t in spec.tires)
     x_end = vehicle.x_start + vehicle.velocity * scenario.stop_time
-    lo, hi = min(vehicle.x_start, x_end), max(vehicle.x_start, x_end)
+    # A half car's rear contact follows its front one a wheelbase behind.
+    behind = -vehicle.sign * spec.wheelbase
+    ends = (vehicle.x_start, x_end, vehicle.x_start + behind, x_end + behind)
+    lo, hi = min(ends), max(ends)
     return lo - half - margin, hi + half + margin
 
 

@@ -23,7 +23,9 @@ from types import SimpleNamespace
 from cbv_cosim.scenario import Scenario, VehicleSpec
 
 VEHICLE_MODEL = "VehicleTire"
+HALF_CAR_MODEL = "HalfCar"
 BRIDGE_MODEL = "Bridge"
+VEHICLE_MODELS = (VEHICLE_MODEL, HALF_CAR_MODEL)
 
 
 def bridge_model(contacts: int) -> str:
@@ -50,6 +52,17 @@ PARAMETERS: dict[str, dict[str, str]] = {
         "spring_exponent": "tire.exponent", "road_file": "",  # the run's own road file
         "initial_state": "vehicle.initial_state", "bridge_length": "bridge.length",
         "direction": "vehicle.direction",
+    },
+    HALF_CAR_MODEL: {
+        **{k: f"half_car.{k}" for k in ("m_b", "I_b", "a_1", "a_2", "k_s1", "c_s1", "m_t1",
+                                        "k_s2", "c_s2", "m_t2")},
+        "g": "vehicle.g", "speed": "vehicle.speed", "x_start": "vehicle.x_start",
+        "direction": "vehicle.direction",
+        **{f"tire[{i}].{k}": f"{t}.{k}" for i, t in ((1, "tire"), (2, "tire2"))
+           for k in ("model", "n_springs", "k_t", "c_t", "footprint_length", "radius",
+                     "exponent")},
+        "road_file": "", "initial_state": "vehicle.initial_state",
+        "bridge_length": "bridge.length",
     },
     BRIDGE_MODEL: {
         "length": "bridge.length", "E": "bridge.E", "I": "bridge.I", "A": "bridge.A",
@@ -121,51 +134,69 @@ def model_parameters(model: str, scenario: Scenario | object, **given: object
 
 
 def vehicle_view(scenario: Scenario, spec: VehicleSpec) -> SimpleNamespace:
-    """What the ``PARAMETERS`` mapping reads for one vehicle: its ``vehicle`` and ``tire``,
-    the scenario's ``bridge``."""
-    return SimpleNamespace(vehicle=spec.vehicle, tire=spec.tire, bridge=scenario.bridge)
+    """What the ``PARAMETERS`` mapping reads for one vehicle: its ``vehicle``, ``tire``
+    (and a half car's ``half_car`` and ``tire2``), the scenario's ``bridge``."""
+    return SimpleNamespace(vehicle=spec.vehicle, tire=spec.tire, bridge=scenario.bridge,
+                           half_car=spec.half_car, tire2=spec.tires[-1])
+
+
+def vehicle_model(spec: VehicleSpec) -> str:
+    """The FMU model of a vehicle: ``VehicleTire`` or ``HalfCar``."""
+    return HALF_CAR_MODEL if spec.half_car is not None else VEHICLE_MODEL
+
+
+def contact_ports(model: str) -> tuple[str, ...]:
+    """A vehicle model's contact ports, front first: ``contact`` (the quarter car's one),
+    or ``contact[1]``, ``contact[2]`` (the half car's axles, named as the bridge's)."""
+    return ("contact[1]", "contact[2]") if model == HALF_CAR_MODEL else ("contact",)
 
 
 def vehicle_names(scenario: Scenario) -> tuple[str, ...]:
-    """The vehicles' instance names: ``vehicle`` alone, else ``v1`` ... ``vN`` (the prefix
-    of their result columns)."""
-    n = len(scenario.fleet)
-    return ("vehicle",) if n == 1 else tuple(f"v{j}" for j in range(1, n + 1))
+    """The vehicles' instance names: ``vehicle`` for a lone quarter car (today's
+    columns, unprefixed), else ``v1`` ... ``vN`` (the prefix of their result columns)."""
+    fleet = scenario.fleet
+    if len(fleet) == 1 and fleet[0].half_car is None:
+        return ("vehicle",)
+    return tuple(f"v{j}" for j in range(1, len(fleet) + 1))
 
 
-def contact_connections(vehicle: str, bridge: str, point: int) -> tuple[Connection, ...]:
-    """The eight connections of a vehicle on contact point ``point`` of a bridge."""
+def contact_connections(vehicle: str, bridge: str, point: int, port: str = "contact"
+                        ) -> tuple[Connection, ...]:
+    """The eight connections of a vehicle's contact ``port`` on contact point ``point``
+    of a bridge."""
     return (
-        *(Connection(vehicle, f"contact.{n}", bridge, f"contact[{point}].{n}")
+        *(Connection(vehicle, f"{port}.{n}", bridge, f"contact[{point}].{n}")
           for n in CONTACT_LOAD),
-        *(Connection(bridge, f"contact[{point}].{n}", vehicle, f"contact.{n}")
+        *(Connection(bridge, f"contact[{point}].{n}", vehicle, f"{port}.{n}")
           for n in CONTACT_KINEMATICS),
     )
 
 
 def coupled_system(scenario: Scenario, road_files: str | Sequence[str] = "") -> System:
     """The system of a scenario: its vehicles (initialized first, MODEL.md section 8),
-    vehicle ``j`` on contact point ``j``, and the bridge with as many contact points.
+    each contact port on the next contact point of the bridge (vehicle order, front
+    axle first), and the bridge with as many contact points.
     ``road_files``: the road file each vehicle reads (one name: all of them)."""
     fleet = scenario.fleet
     files = [road_files] * len(fleet) if isinstance(road_files, str) else list(road_files)
     if len(files) != len(fleet):
         raise ValueError(f"{len(files)} road files for {len(fleet)} vehicles")
-    names = vehicle_names(scenario)
-    vehicles = tuple(
-        Instance(name, VEHICLE_MODEL, model_parameters(
-            VEHICLE_MODEL, vehicle_view(scenario, spec), road_file=file))
-        for name, spec, file in zip(names, fleet, files, strict=True)
-    )
-    bridge = Instance("bridge", bridge_model(len(fleet)),
-                      model_parameters(BRIDGE_MODEL, scenario))
-    connections = tuple(c for j, name in enumerate(names, start=1)
-                        for c in contact_connections(name, "bridge", j))
-    return System((*vehicles, bridge), connections)
+    vehicles, connections = [], []
+    point = 0
+    for name, spec, file in zip(vehicle_names(scenario), fleet, files, strict=True):
+        model = vehicle_model(spec)
+        vehicles.append(Instance(name, model, model_parameters(
+            model, vehicle_view(scenario, spec), road_file=file)))
+        for port in contact_ports(model):
+            point += 1
+            connections += contact_connections(name, "bridge", point, port)
+    bridge = Instance("bridge", bridge_model(point), model_parameters(BRIDGE_MODEL, scenario))
+    return System((*vehicles, bridge), tuple(connections))
 
 
 __all__ = [
-    "BRIDGE_MODEL", "CONTACT_KINEMATICS", "CONTACT_LOAD", "Connection", "Instance",
+    "BRIDGE_MODEL", "CONTACT_KINEMATICS", "CONTACT_LOAD", "Connection", "HALF_CAR_MODEL",
+    "Instance", "VEHICLE_MODELS", "contact_ports", "vehicle_model",
     "PARAMETERS", "System", "VEHICLE_MODEL", "bridge_model", "contact_connections",
     "coupled_system", "is_bridge_model", "model_parameters", "vehicle_names", "vehicle_view",
 ]
