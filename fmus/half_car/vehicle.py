@@ -144,6 +144,12 @@ class HalfCarTire:
             self._dt = dt
         return self._coefficients
 
+    def wheel_stiffness(self, dt: float) -> tuple[float, float]:
+        """Each wheel's ``S_ii``: the force per metre of its displacement that one Newmark
+        step of ``dt`` takes from the road with the body condensed (the other wheel held)."""
+        S = self._newmark(dt)[4]
+        return float(S[0, 0]), float(S[1, 1])
+
     def step(self, dt: float, bridge) -> tuple[VehicleOutputs, VehicleOutputs]:
         """Advance by ``dt`` with each contact's bridge kinematics held as step-end values.
 

@@ -25,6 +25,16 @@ VEHICLE_COLUMNS = (
 )
 
 
+# A half car's columns (MODEL.md section 14): per axle k = 1 (front), 2 (rear) its
+# contact's columns with the axle's number, then the body's bounce and pitch.
+HALF_CAR_AXLE_COLUMNS = ("x", "u_t", "v_t", "a_t", "Fz", "Fx", "My", "contact_stiffness",
+                         "n_active", "Fz_bridge", "w_contact")
+HALF_CAR_COLUMNS = (
+    "u_b", "v_b", "a_b", "theta", "theta_rate", "theta_acc",
+    *(f"{c}{k}" for k in (1, 2) for c in HALF_CAR_AXLE_COLUMNS),
+)
+
+
 def vehicle_column(prefix: str | None, name: str) -> str:
     """The column of vehicle ``prefix`` (``v2``; None: the only vehicle) for ``name``."""
     return name if prefix is None else f"{prefix}.{name}"
