@@ -135,7 +135,7 @@ def build(out_dir: Path, contacts: tuple[int, ...], scenario_file: Path | None,
     # The scenario first: a wrong one is refused before anything is built.
     scenario = load_scenario(scenario_file, overrides) if scenario_file or overrides else None
     if scenario is not None:
-        contacts = (*contacts, len(scenario.fleet))
+        contacts = (*contacts, scenario.contact_points)
     written = dict(build_fmus(out_dir, contacts) or {})
     if native_limitation():
         click.echo(f"cbv build: note: {native_limitation()}", err=True)

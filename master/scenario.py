@@ -176,6 +176,11 @@ class Scenario:
         """Every vehicle of the run, in order (vehicle j is ``fleet[j - 1]``)."""
         return self.vehicles or (VehicleSpec(self.vehicle, self.tire),)
 
+    @property
+    def contact_points(self) -> int:
+        """How many tire contact points the vehicles put on the bridge (its K)."""
+        return sum(len(spec.tires) for spec in self.fleet)
+
     def road_of(self, spec: VehicleSpec) -> RoadConfig:
         """The road of a vehicle's lane."""
         return self.road if spec.road is None else spec.road

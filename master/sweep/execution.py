@@ -33,6 +33,7 @@ from tqdm import tqdm
 from cbv_cosim import api, errors
 from cbv_cosim.errors import RunError
 from cbv_cosim.fmu_build.cache import ensure_fmus
+from cbv_cosim.scenario import scenario_from_dict
 from cbv_cosim.sweep.plan import Sweep, SweepError, Task, sweep_info
 from cbv_cosim.sweep.store import ResultStore
 from cbv_cosim.sweep.worker import FmuSource, _host, failed_outcome, run_task
@@ -85,7 +86,7 @@ def prepare_fmus(tasks: Sequence[Task]) -> FmuSource | None:
     if not uses_fmus:
         return None
     # One Bridge FMU per number of vehicles among the tasks (MODEL.md section 12).
-    contacts = tuple(sorted({len(t.scenario.get("vehicles") or ()) or 1 for t in tasks}))
+    contacts = tuple(sorted({scenario_from_dict(t.scenario).contact_points for t in tasks}))
     fmu_dir = None
     for k in contacts:
         fmu_dir = ensure_fmus(None, contacts=k)

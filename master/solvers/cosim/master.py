@@ -34,7 +34,9 @@ from cbv_cosim.solvers.cosim.schemes import make_scheme
 from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
 from cbv_cosim.system import (
     BRIDGE_MODEL,
+    HALF_CAR_MODEL,
     VEHICLE_MODEL,
+    VEHICLE_MODELS,
     System,
     coupled_system,
     is_bridge_model,
@@ -52,21 +54,35 @@ RECORD = {
                    "contact[1].w": "w_contact"},
 }
 RECORD_INTEGERS = {VEHICLE_MODEL: {"contact.n_active": "n_active"}, BRIDGE_MODEL: {}}
+# A half car's outputs and their columns (HALF_CAR_COLUMNS, MODEL.md section 14).
+RECORD[HALF_CAR_MODEL] = {
+    **{n: n for n in ("u_b", "v_b", "a_b", "theta", "theta_rate", "theta_acc")},
+    **{k: v for i in (1, 2) for k, v in (
+        (f"contact[{i}].x", f"x{i}"), (f"u_t{i}", f"u_t{i}"), (f"v_t{i}", f"v_t{i}"),
+        (f"a_t{i}", f"a_t{i}"), (f"tire[{i}].Fz", f"Fz{i}"), (f"contact[{i}].Fx", f"Fx{i}"),
+        (f"contact[{i}].My", f"My{i}"), (f"contact[{i}].stiffness", f"contact_stiffness{i}"),
+        (f"contact[{i}].Fz", f"Fz_bridge{i}"))},
+}
+RECORD_INTEGERS[HALF_CAR_MODEL] = {f"contact[{i}].n_active": f"n_active{i}" for i in (1, 2)}
 
 
 def _records(system: System, instance) -> tuple[dict[str, str], dict[str, str]]:
     """The Real and Integer outputs recorded from ``instance`` and their columns: as
-    RECORD for one vehicle; with several (MODEL.md section 12) each vehicle's columns
-    carry its name (``v2.u_v``) and the bridge's ``contact[j].w`` is ``vj.w_contact``."""
-    vehicles = [i.name for i in system if i.model == VEHICLE_MODEL]
+    RECORD for a lone quarter car; otherwise (MODEL.md sections 12 and 14) each
+    vehicle's columns carry its name (``v2.u_v``), and the bridge's ``contact[j].w`` is
+    the column of the vehicle port it feeds (``v2.w_contact``, ``v3.w_contact1``)."""
+    single = [i.name for i in system if i.model in VEHICLE_MODELS] == ["vehicle"]
     model = BRIDGE_MODEL if is_bridge_model(instance.model) else instance.model
     reals, integers = dict(RECORD[model]), dict(RECORD_INTEGERS[model])
-    if len(vehicles) == 1:
+    if single:
         return reals, integers
     if model == BRIDGE_MODEL:
         reals = {k: v for k, v in reals.items() if not k.startswith("contact[")}
-        reals.update({f"contact[{j}].w": vehicle_column(name, "w_contact")
-                      for j, name in enumerate(vehicles, start=1)})
+        for c in system.outputs(instance.name):
+            if c.output.endswith("].w"):
+                port = c.input[:-len(".w")]  # "contact" or "contact[k]"
+                suffix = port[len("contact["):-1] if port.endswith("]") else ""
+                reals[c.output] = vehicle_column(c.target, f"w_contact{suffix}")
         return reals, integers
     return ({k: vehicle_column(instance.name, v) for k, v in reals.items()},
             {k: vehicle_column(instance.name, v) for k, v in integers.items()})
@@ -179,7 +195,7 @@ def solve_cosim(
     fmu_dir: str | Path | None = None,
 ) -> Results:
     """Run a scenario through its FMUs with the scenario's coupling settings."""
-    contacts = len(scenario.fleet)
+    contacts = scenario.contact_points
     if fmu_dir is None:
         fmu_dir = ensure_fmus(None, contacts=contacts)
     else:
