@@ -67,11 +67,66 @@ class BridgeConfig:
     rho: float = 2400.0
     modes: int = 5
     damping_ratio: float = 0.02
-    sensor_x: float | None = None  # None: midspan
+    sensor_x: float | None = None  # None: midspan (of span sensor_span)
+    # Continuous decks and other modes (MODEL.md section 13). None: one span of
+    # `length`, E I and rho A everywhere, damping_ratio for every mode.
+    spans: tuple[float, ...] | None = None  # `length` is then their sum
+    segments: tuple[tuple[float, float, float], ...] | None = None  # (x_end, EI, mu)
+    modes_file: str | None = None
+    mode_shapes: str = "auto"  # "auto": exact sines for one uniform span; "fe": FE always
+    damping_ratios: tuple[float, ...] | None = None  # one per mode
+    rayleigh: tuple[float, float] | None = None  # (alpha, beta): C = alpha M + beta K
+    sensor_span: int = 1
+
+    @property
+    def span_lengths(self) -> tuple[float, ...]:
+        return self.spans if self.spans is not None else (self.length,)
+
+    @property
+    def supports(self) -> tuple[float, ...]:
+        """The supports' positions, 0 to the deck length."""
+        out = [0.0]
+        for s in self.span_lengths:
+            out.append(out[-1] + s)
+        return tuple(out)
 
     @property
     def sensor(self) -> float:
-        return 0.5 * self.length if self.sensor_x is None else self.sensor_x
+        if self.sensor_x is not None:
+            return self.sensor_x
+        if self.spans is None or len(self.spans) == 1:
+            return 0.5 * self.length
+        a, b = self.supports[self.sensor_span - 1:self.sensor_span + 1]
+        return 0.5 * (a + b)
+
+    @property
+    def is_exact_sine(self) -> bool:
+        """One uniform span with its exact sine modes (MODEL.md section 2)."""
+        return (len(self.span_lengths) == 1 and self.segments is None
+                and self.modes_file is None and self.mode_shapes == "auto")
+
+    # The Bridge FMU's String parameters (FMI 2.0 has no arrays): numbers as the
+    # shortest text that reads back to the same double.
+    @property
+    def fmu_spans(self) -> str:
+        return "" if self.spans is None else " ".join(repr(s) for s in self.spans)
+
+    @property
+    def fmu_segments(self) -> str:
+        return "" if self.segments is None else "; ".join(
+            " ".join(repr(v) for v in segment) for segment in self.segments)
+
+    @property
+    def fmu_modes_file(self) -> str:
+        return "" if self.modes_file is None else str(Path(self.modes_file).resolve())
+
+    @property
+    def fmu_damping_ratios(self) -> str:
+        return "" if self.damping_ratios is None else " ".join(map(repr, self.damping_ratios))
+
+    @property
+    def fmu_rayleigh(self) -> str:
+        return "" if self.rayleigh is None else " ".join(map(repr, self.rayleigh))
 
 
 @dataclass(frozen=True)
@@ -265,6 +320,15 @@ _SECTION_SCHEMAS: dict[str, dict[str, dict]] = {
         "rho": _POSITIVE, "modes": _integer(1),
         "damping_ratio": _number(minimum=0, exclusiveMaximum=1),
         "sensor_x": _number(nullable=True),  # range against bridge.length: _check_consistency
+        "spans": {"type": "array", "items": _POSITIVE, "minItems": 1},
+        "segments": {"type": "array", "minItems": 1, "items": {
+            "type": "array", "items": _POSITIVE, "minItems": 3, "maxItems": 3}},
+        "modes_file": {"type": ["string", "null"]},
+        "mode_shapes": _choice("auto", "fe"),
+        "damping_ratios": {"type": "array", "minItems": 1,
+                           "items": _number(minimum=0, exclusiveMaximum=1)},
+        "rayleigh": {"type": "array", "items": _NON_NEGATIVE, "minItems": 2, "maxItems": 2},
+        "sensor_span": _integer(1),  # against the number of spans: _check_bridge
     },
     "road": {
         "type": _choice(*ROAD_TYPES), "class": _choice(*ROAD_CLASSES),
@@ -458,6 +522,9 @@ def _coerce(section: str, key: str, value: Any) -> Any:
         return float(value)
     if "integer" in kinds:
         return int(value)
+    if "array" in kinds:  # lists of numbers (bridge.spans, .segments): tuples of floats
+        return tuple(tuple(map(float, v)) if isinstance(v, list) else float(v)
+                     for v in value)
     return value
 
 
@@ -513,6 +580,7 @@ def _check_consistency(s: Scenario, origins: tuple[str, ...] = ()) -> None:
             _check_vehicle(spec, s.road_of(spec), b, has_stop, (vk, f"{vk}.tire", rk), origin)
     else:
         _check_vehicle(s.fleet[0], s.road, b, has_stop, ("vehicle", "tire", "road"), "")
+    _check_bridge(b)
     if b.sensor_x is not None and not 0.0 <= b.sensor_x <= b.length:
         raise ScenarioError(
             f"bridge.sensor_x = {b.sensor_x:g} must be in [0, bridge.length = {b.length:g}]",
@@ -558,7 +626,55 @@ def _resolve_position(table: Mapping[str, Any], length: float, key: str,
 
 
 def _bridge_length(data: Mapping[str, Any]) -> float:
-    return float(data.get("bridge", {}).get("length", BridgeConfig.length))
+    """The deck length: the sum of ``bridge.spans`` when given, else ``bridge.length``."""
+    bridge = data.get("bridge", {})
+    if bridge.get("spans"):
+        return float(sum(float(s) for s in bridge["spans"]))
+    return float(bridge.get("length", BridgeConfig.length))
+
+
+def _resolve_bridge(given: dict[str, Any]) -> dict[str, Any]:
+    """``length`` from ``spans`` (MODEL.md section 13): their sum, which a given
+    ``length`` must equal."""
+    if not given.get("spans"):
+        return given
+    total = float(sum(float(s) for s in given["spans"]))
+    if "length" in given and abs(float(given["length"]) - total) > 1e-9 * total:
+        raise ScenarioError(
+            f"bridge.length = {float(given['length']):g} but bridge.spans add up to "
+            f"{total:g} m: leave length out or make it their sum", "bridge.length")
+    return {**given, "length": total}
+
+
+def _check_bridge(b: BridgeConfig) -> None:
+    """The rules tying the bridge keys together (MODEL.md section 13)."""
+    from cbv_cosim.bridge.beams import deck_of
+    from cbv_cosim.bridge.continuous import file_beam, read_modes_file
+    from cbv_cosim.common.errors import ModelError
+
+    try:
+        deck_of({"length": b.length, "E": b.E, "I": b.I, "A": b.A, "rho": b.rho,
+                 "spans": b.fmu_spans, "segments": b.fmu_segments})
+    except ModelError as exc:
+        raise ScenarioError(f"bridge.{exc}", "bridge.segments") from None
+    if not b.sensor_span <= len(b.span_lengths):
+        raise ScenarioError(f"bridge.sensor_span = {b.sensor_span} must be at most the "
+                            f"number of spans, {len(b.span_lengths)}", "bridge.sensor_span")
+    if b.damping_ratios is not None and len(b.damping_ratios) != b.modes:
+        raise ScenarioError(f"bridge.damping_ratios has {len(b.damping_ratios)} values for "
+                            f"bridge.modes = {b.modes}: give one per mode",
+                            "bridge.damping_ratios")
+    if b.damping_ratios is not None and b.rayleigh is not None:
+        raise ScenarioError("bridge.damping_ratios and bridge.rayleigh are both set: give "
+                            "one", "bridge.rayleigh")
+    if b.modes_file is not None:
+        if b.mode_shapes == "fe":
+            raise ScenarioError('bridge.mode_shapes = "fe" and bridge.modes_file are both '
+                                "set: give one", "bridge.mode_shapes")
+        try:
+            file_beam(read_modes_file(b.modes_file), b.modes, b.length)
+        except ModelError as exc:
+            raise ScenarioError(f"bridge.modes_file: {exc}", "bridge.modes_file") from None
 
 
 def _vehicle_list(data: Mapping[str, Any], tables: list[Mapping[str, Any]],
@@ -666,6 +782,8 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
         given = dict(data.get(section, {}))
         if section == "vehicle":
             given = _resolve_position(given, length, "vehicle")
+        if section == "bridge":
+            given = _resolve_bridge(given)
         parts[section] = _config(section, given)
     tables = list(data.get("vehicles", []))
     origins = [""] * len(tables)
@@ -681,10 +799,15 @@ def scenario_from_dict(data: Mapping[str, Any]) -> Scenario:
 
 def _section_dict(section: str, config) -> dict[str, Any]:
     return {
-        _KEY_OF_FIELD.get((section, f.name), f.name): getattr(config, f.name)
+        _KEY_OF_FIELD.get((section, f.name), f.name): _listed(getattr(config, f.name))
         for f in fields(config)
         if getattr(config, f.name) is not None
     }
+
+
+def _listed(value: Any) -> Any:
+    """Tuples (bridge.spans, .segments) as the lists TOML and JSON write."""
+    return [_listed(v) for v in value] if isinstance(value, tuple) else value
 
 
 def scenario_to_dict(s: Scenario) -> dict[str, Any]:
@@ -703,7 +826,7 @@ def scenario_to_dict(s: Scenario) -> dict[str, Any]:
                     del table[k]
                 table.update(type="half_car", **{f.name: getattr(spec.half_car, f.name)
                                                  for f in fields(spec.half_car)})
-                table["tire2"] = _section_dict("tire", spec.tire2)
+                table["tire2"] = _section_dict("tire", spec.tires[1])
             if spec.road is not None:
                 table["road"] = _section_dict("road", spec.road)
             out["vehicles"].append(table)
