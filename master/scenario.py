@@ -19,6 +19,9 @@ from typing import Any
 
 import jsonschema
 
+from cbv_cosim.bridge.beams import deck_of
+from cbv_cosim.bridge.continuous import file_beam, read_modes_file
+from cbv_cosim.common.errors import ModelError
 from cbv_cosim.errors import InputError
 from cbv_cosim.traffic import TrafficError, read_traffic
 from cbv_cosim.vehicle_tire.contact import TIRE_MODELS
@@ -648,10 +651,6 @@ def _resolve_bridge(given: dict[str, Any]) -> dict[str, Any]:
 
 def _check_bridge(b: BridgeConfig) -> None:
     """The rules tying the bridge keys together (MODEL.md section 13)."""
-    from cbv_cosim.bridge.beams import deck_of
-    from cbv_cosim.bridge.continuous import file_beam, read_modes_file
-    from cbv_cosim.common.errors import ModelError
-
     try:
         deck_of({"length": b.length, "E": b.E, "I": b.I, "A": b.A, "rho": b.rho,
                  "spans": b.fmu_spans, "segments": b.fmu_segments})

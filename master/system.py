@@ -68,6 +68,11 @@ PARAMETERS: dict[str, dict[str, str]] = {
         "length": "bridge.length", "E": "bridge.E", "I": "bridge.I", "A": "bridge.A",
         "rho": "bridge.rho", "n_modes": "bridge.modes", "damping_ratio": "bridge.damping_ratio",
         "sensor.x": "bridge.sensor",  # the sensor's position: midspan when not given
+        # Continuous decks and other modes (MODEL.md section 13), as String parameters.
+        "spans": "bridge.fmu_spans", "segments": "bridge.fmu_segments",
+        "modes_file": "bridge.fmu_modes_file", "mode_shapes": "bridge.mode_shapes",
+        "damping_ratios": "bridge.fmu_damping_ratios", "rayleigh": "bridge.fmu_rayleigh",
+        "sensor_span": "bridge.sensor_span",
     },
 }
 

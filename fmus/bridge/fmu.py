@@ -7,13 +7,12 @@ the communication step size with the contact loads held as step-end values
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-from ..common.errors import ModelError
 from ..common.fmi_slave import CosimSlave, DefaultExperiment
 from . import build_config
-from .beam import BridgeModes, ContactLoad, ContactSet, ModalBeam
+from .beam import BridgeModes, ContactLoad, ContactSet
+from .beams import make_beam, sensor_position
 
 # contact[1] .. contact[N_CONTACTS]: 1 in Bridge.fmu, K in Bridge_K<K>.fmu, whose
 # bundle carries a build_config of its own (fmu_build/builder.py).
@@ -36,7 +35,17 @@ PARAMETERS = (
     ("rho", 2400.0, "kg/m3", "density"),
     ("n_modes", 5, "", "modes m in the series"),
     ("damping_ratio", 0.02, "", "modal damping ratio zeta, every mode"),
-    ("sensor.x", -1.0, "m", "where sensor.* is read, in [0, length]; negative: midspan"),
+    ("sensor.x", -1.0, "m",
+     "where sensor.* is read, in [0, length]; negative: midspan of span sensor_span"),
+    # Continuous decks and other modes (MODEL.md section 13); lists as text, FMI 2.0
+    # having no arrays. Empty: one span of `length`, E I and rho A, damping_ratio.
+    ("spans", "", "", "span lengths in m, e.g. '20 30 20' (sum = length); empty: one span"),
+    ("segments", "", "", "sections 'x_end EI mu; ...' (m, N.m2, kg/m); empty: E I, rho A"),
+    ("modes_file", "", "", "CSV of mode shapes (x, phi_1..), read at initialization"),
+    ("mode_shapes", "auto", "", "'auto': sines for one uniform span, else FE; 'fe': FE"),
+    ("damping_ratios", "", "", "zeta per mode, n_modes numbers; empty: damping_ratio"),
+    ("rayleigh", "", "", "'alpha beta': C = alpha M + beta K (1/s, s); empty: none"),
+    ("sensor_span", 1, "", "span whose midspan the sensor reads when sensor.x < 0"),
 )
 INPUTS = tuple(
     row
@@ -76,13 +85,14 @@ OUTPUTS = (
 
 
 class BridgeSlave(CosimSlave):
-    """Simply supported Euler-Bernoulli beam under moving contact loads."""
+    """Euler-Bernoulli beam, one span or continuous, under moving contact loads."""
 
     MODEL_IDENTIFIER = MODEL_IDENTIFIER
     PARAMETERS, INPUTS, OUTPUTS = PARAMETERS, INPUTS, OUTPUTS
     description = (
-        "Simply supported Euler-Bernoulli beam by modal superposition under moving "
-        "contact loads; returns the kinematics at each contact"
+        "Euler-Bernoulli beam (one simply supported span, or continuous over several) by "
+        "modal superposition under moving contact loads; returns the kinematics at each "
+        "contact"
         + ("" if N_CONTACTS == 1 else f" ({N_CONTACTS} contact points)")
     )
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=5.0, step_size=1e-3)
@@ -93,17 +103,10 @@ class BridgeSlave(CosimSlave):
         self.sensor_x = 12.5
 
     def _build(self, p: dict[str, Any], resources: dict[str, Any] | None) -> dict[str, Any]:
-        beam = ModalBeam(p["length"], p["E"], p["I"], p["A"], p["rho"], p["n_modes"],
-                         p["damping_ratio"])
-        x = p["sensor.x"]
-        if not math.isfinite(x) or x > beam.length:
-            raise ModelError(
-                f"sensor.x = {x!r} m is not on the bridge [0, {beam.length:g}] m "
-                "(a negative value means midspan)"
-            )
-        self.sensor_x = 0.5 * beam.length if x < 0.0 else x
+        beam, data = make_beam(p, resources)
+        self.sensor_x = sensor_position(p)
         self.modes = BridgeModes(beam)
-        return {}
+        return data
 
     def _contacts(self, inputs: dict[str, Any]) -> list[ContactLoad] | ContactSet:
         if N_CONTACTS >= VECTORIZED_FROM:

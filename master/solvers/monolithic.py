@@ -22,6 +22,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from cbv_cosim.bridge.beam import ModalBeam
+from cbv_cosim.bridge.beams import make_beam
 from cbv_cosim.common.errors import ConvergenceError
 from cbv_cosim.common.newmark import Newmark
 from cbv_cosim.results import Results
@@ -58,8 +59,7 @@ def build_models(system: System, roads) -> tuple[list[Body], ModalBeam]:
     given (one source for both solvers). ``roads``: the road of each vehicle, in order."""
     bridge = next(i for i in system if is_bridge_model(i.model))
     b = bridge.parameters
-    beam = ModalBeam(b["length"], b["E"], b["I"], b["A"], b["rho"], b["n_modes"],
-                     b["damping_ratio"])
+    beam, _ = make_beam(b)  # the FMU's beam: sines, FE or a modes file (MODEL.md 2, 13)
     return build_bodies(system, roads), beam
 
 
