@@ -16,7 +16,7 @@ from cbv_cosim.bench.road import profile_generation_seconds
 from cbv_cosim.fmu_build.builder import native_limitation
 from cbv_cosim.fmu_build.cache import ensure_fmus
 from cbv_cosim.roughness import road_for_scenario
-from cbv_cosim.scenario import Scenario, VehicleSpec, validate
+from cbv_cosim.scenario import HalfCarConfig, Scenario, VehicleSpec, validate
 from cbv_cosim.solvers.cosim.master import solve_cosim
 from cbv_cosim.solvers.monolithic import solve_monolithic
 
@@ -218,6 +218,35 @@ def traffic_pt1() -> Table:
     ])
 
 
+HALF_CAR_REPEATS = 2
+
+
+def half_car_pt1() -> Table:
+    """A half car on PT1 (RNMST 250 springs per axle) against the quarter car, implicit
+    co-simulation over the same 5 s, alternated in this run (MODEL.md section 14)."""
+    title = "Half car, PT1: RNMST 250 per axle over the quarter car, implicit, 5 s"
+    one = pt1_scenario("implicit")
+    half = validate(replace(one, simulation=replace(one.simulation, stop_time=one.stop_time),
+                            vehicles=(VehicleSpec(one.vehicle, one.tire,
+                                                  half_car=HalfCarConfig()),)))
+    fmu_dir = ensure_fmus(None, contacts=2)
+    times: dict[str, list[float]] = {"quarter": [], "half": []}
+    iterations: dict[str, float] = {}
+    for _ in range(HALF_CAR_REPEATS):
+        for name, s in (("quarter", one), ("half", half)):
+            res = solve_cosim(s, road_for_scenario(s) if name == "quarter" else None,
+                              fmu_dir=fmu_dir)
+            times[name].append(res.wall_time_s)
+            iterations[name] = res.coupling["iterations_mean"]
+    med = {name: statistics.median(t) for name, t in times.items()}
+    return Table(title, [
+        Row("quarter car, wall time", med["quarter"]),
+        Row("half car, wall time", med["half"]),
+        Row("half car / quarter car, wall time", med["half"] / med["quarter"], 2.2, unit="x",
+            note=f"iterations {iterations['half']:.3f} / {iterations['quarter']:.3f}"),
+    ])
+
+
 SECTIONS: list[Callable[[], Table]] = [
     road_generation,
     monolithic_pt1,
@@ -227,6 +256,7 @@ SECTIONS: list[Callable[[], Table]] = [
     cosim_pt1,
     cosim_pt2,
     traffic_pt1,
+    half_car_pt1,
 ]
 
 
