@@ -43,7 +43,10 @@ CONTRACT = {
                    "a_t", "tire.Fz"},
     },
     "Bridge": {
-        "parameter": {"length", "E", "I", "A", "rho", "n_modes", "damping_ratio", "sensor.x"},
+        "parameter": {"length", "E", "I", "A", "rho", "n_modes", "damping_ratio", "sensor.x",
+                      # continuous decks and other modes (MODEL.md section 13)
+                      "spans", "segments", "modes_file", "mode_shapes", "damping_ratios",
+                      "rayleigh", "sensor_span"},
         "input": {"contact[1].x", "contact[1].v", "contact[1].Fz", "contact[1].My"},
         "output": {"contact[1].w", "contact[1].slope", "contact[1].w_rate",
                    "contact[1].slope_rate", "sensor.w", "sensor.v", "sensor.a"},
