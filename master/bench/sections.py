@@ -11,6 +11,7 @@ import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
+from cbv_cosim.bench.continuous import continuous_step_ratios, eigen_analysis_seconds
 from cbv_cosim.bench.fmus import TARGETS_US, contacts_overhead, fmu_step_costs, layer_overhead
 from cbv_cosim.bench.road import profile_generation_seconds
 from cbv_cosim.fmu_build.builder import native_limitation
@@ -108,6 +109,21 @@ def bridge_contacts() -> Table:
     figure = f"bridge doStep, K = {BENCH_CONTACTS} with one contact loaded, over K = 1"
     return Table(title, [Row(figure, ratio, 1.3, unit="x",
                              note="setReal + doStep + getReal of contact[1] and the sensor")])
+
+
+
+def continuous_bridge() -> Table:
+    """The continuous deck (MODEL.md section 13): a Bridge step with 5 modes from the FE
+    analysis or a modes file over one with the exact sines, alternated in this run; the
+    eigen-analysis of the three-span deck at initialization."""
+    title = "Continuous bridge, 20 30 20 m, 5 modes (alternated, median of 5 rounds)"
+    ratios = continuous_step_ratios(ensure_fmus(None), repeats=5)
+    return Table(title, [
+        Row("bridge doStep, FE modes over exact sines", ratios["fe"], 1.3, unit="x"),
+        Row("bridge doStep, modes file over exact sines", ratios["file"], 1.3, unit="x"),
+        Row("eigen-analysis at initialization", eigen_analysis_seconds(), 0.5, unit="s",
+            note="Hermite elements, mesh halved to 1e-6 in frequency"),
+    ])
 
 
 COSIM_REPEATS = 3
@@ -253,6 +269,7 @@ SECTIONS: list[Callable[[], Table]] = [
     fmu_steps,
     native_layer,
     bridge_contacts,
+    continuous_bridge,
     cosim_pt1,
     cosim_pt2,
     traffic_pt1,
