@@ -184,48 +184,76 @@ SUMMARY_COLUMNS = (
 
 
 def summary_lines(results, out_dir: Path, written: Sequence[Path]) -> list[str]:
-    """What an engineer checks first: DAF, extrema of the key columns, cost, files."""
+    """What an engineer checks first: DAF, extrema of the key columns, cost, files;
+    for a half car (MODEL.md section 14) its bounce and pitch, then each axle."""
+    half_car_columns = (
+        ("u_b", "mm", 1e3), ("a_b", "m/s^2", 1.0), ("theta", "mrad", 1e3),
+        ("theta_acc", "rad/s^2", 1.0),
+        ("u_t1", "mm", 1e3), ("u_t2", "mm", 1e3), ("Fz1", "kN", 1e-3), ("Fz2", "kN", 1e-3),
+        ("n_active1", "", 1.0), ("n_active2", "", 1.0),
+    )
     s = results.scenario
     road = s.road.type
     if road not in ("flat", "file"):
         road += f" class {s.road.road_class}"
     prefixes = results.vehicle_prefixes
-    if len(prefixes) == 1:
+    extrema = results.extrema()
+    width = 24 if results.half_car_prefixes else 18  # v1.theta_acc (rad/s^2)
+
+    def row(column: str, unit: str, scale: float) -> list[str]:
+        if column not in extrema:
+            return []
+        label = f"{column} ({unit})" if unit else column
+        lo, hi = scale * extrema[column]["min"], scale * extrema[column]["max"]
+        return [f"  {label:<{width}}{lo:>12.4g}{hi:>12.4g}"]
+
+    def separation(column: str, who: str) -> list[str]:
+        separated = int(np.count_nonzero(np.asarray(results[column]) <= 0))
+        if not separated:
+            return []
+        return [f"{who}separation: {separated} of {s.n_steps + 1} time points with no contact"]
+
+    if prefixes == (None,):
         springs = "" if s.tire.model == "NSST" else f" with {s.tire.n_springs} springs"
         head = [f"{s.tire.model}{springs}, {road}, v = {s.vehicle.speed:g} m/s, "
                 f"dt = {s.simulation.dt:g} s, {s.n_steps} steps, {s.coupling.method}",
                 f"DAF {results.daf:.4f}  (static midspan deflection "
                 f"{1e3 * results.static_midspan_deflection:.2f} mm)"]
     else:
-        head = [f"{len(prefixes)} vehicles, {road}, dt = {s.simulation.dt:g} s, "
+        who = f"{len(prefixes)} vehicles" if len(prefixes) > 1 else "1 vehicle"
+        head = [f"{who}, {road}, dt = {s.simulation.dt:g} s, "
                 f"{s.n_steps} steps, {s.coupling.method}",
                 f"DAF {results.daf:.4f}  (largest quasi-static deflection at the sensor "
                 f"{1e3 * results.static_reference:.2f} mm)"]
-    lines = [*head, f"  {'':<18}{'min':>12}{'max':>12}"]
-    extrema = results.extrema()
+    lines = [*head, f"  {'':<{width}}{'min':>12}{'max':>12}"]
     for prefix in prefixes:
+        spec = s.fleet[0] if prefix is None else s.fleet[int(prefix[1:]) - 1]
         if prefix is not None:
-            spec = s.fleet[int(prefix[1:]) - 1]
             arrow = "->" if spec.vehicle.sign > 0 else "<-"
-            lines.append(f"  {prefix} ({arrow}, {spec.vehicle.speed:g} m/s, {spec.tire.model})")
+            if spec.half_car is None:
+                lines.append(f"  {prefix} ({arrow}, {spec.vehicle.speed:g} m/s, "
+                             f"{spec.tire.model})")
+            else:
+                front, rear = spec.tires
+                lines.append(f"  {prefix} ({arrow}, {spec.vehicle.speed:g} m/s, half car, "
+                             f"{front.model} front, {rear.model} rear)")
+        if spec.half_car is not None:
+            for name, unit, scale in half_car_columns:
+                lines += row(vehicle_column(prefix, name), unit, scale)
+            for k, axle in ((1, "front"), (2, "rear")):
+                lines += separation(vehicle_column(prefix, f"n_active{k}"),
+                                    f"{prefix} {axle} axle ")
+            continue
         for name, unit, scale in SUMMARY_COLUMNS:
-            column = name if name in BRIDGE_COLUMNS else vehicle_column(prefix, name)
-            if column in extrema and (prefix is None or name not in BRIDGE_COLUMNS):
-                label = f"{column} ({unit})" if unit else column
-                lo, hi = scale * extrema[column]["min"], scale * extrema[column]["max"]
-                lines.append(f"  {label:<18}{lo:>12.4g}{hi:>12.4g}")
-        separated = int(np.count_nonzero(
-            np.asarray(results[vehicle_column(prefix, "n_active")]) <= 0))
-        if separated:
-            who = "" if prefix is None else f"{prefix} "
-            lines.append(f"{who}separation: {separated} of {s.n_steps + 1} time points with "
-                         "no contact")
-    if len(prefixes) > 1:
+            if prefix is None or name not in BRIDGE_COLUMNS:
+                column = name if name in BRIDGE_COLUMNS else vehicle_column(prefix, name)
+                lines += row(column, unit, scale)
+        lines += separation(vehicle_column(prefix, "n_active"),
+                            "" if prefix is None else f"{prefix} ")
+    if prefixes != (None,):
         for name, unit, scale in SUMMARY_COLUMNS:
-            if name in BRIDGE_COLUMNS and name in extrema:
-                label = f"{name} ({unit})" if unit else name
-                lo, hi = scale * extrema[name]["min"], scale * extrema[name]["max"]
-                lines.append(f"  {label:<18}{lo:>12.4g}{hi:>12.4g}")
+            if name in BRIDGE_COLUMNS:
+                lines += row(name, unit, scale)
     c = results.coupling
     if c.get("iterations_mean") is not None:
         kind = "Newton" if c.get("method") == "monolithic" else "coupling"

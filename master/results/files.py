@@ -24,11 +24,14 @@ import numpy as np
 from cbv_cosim.errors import InputError
 from cbv_cosim.interrupts import check_interrupted, deferred_signals
 from cbv_cosim.results.data import (
+    AXLE_NAMES,
     BRIDGE_COLUMNS,
     TIMESERIES_COLUMNS,
-    VEHICLE_COLUMNS,
     Results,
+    static_axle_loads,
     vehicle_column,
+    vehicle_columns,
+    vehicle_weight,
 )
 from cbv_cosim.scenario import scenario_to_dict
 from cbv_cosim.vehicle_tire.road import write_road_csv
@@ -38,18 +41,22 @@ SUMMARY = "summary.json"
 ROAD = "road.csv"
 # Columns that count things: written as integers even when a solver stores floats.
 CSV_CHUNK_ROWS = 20000
-INTEGER_COLUMNS = frozenset({"n_active", "newton_iterations", "iterations"})
+INTEGER_COLUMNS = frozenset({"n_active", "n_active1", "n_active2", "newton_iterations",
+                             "iterations"})
 # Beyond the vehicle's path, as the road generators do (docs/MODEL.md, choices).
 
 
 def contract_columns(results: Results) -> list[str]:
-    """The columns every result of this run has, in the contract's order: one vehicle,
-    :data:`TIMESERIES_COLUMNS`; several, ``t``, the bridge's columns, then each
-    vehicle's :data:`VEHICLE_COLUMNS` with its prefix (``v1.x``, ..., ``vN.w_contact``)."""
-    if results.n_vehicles == 1:
+    """The columns every result of this run has, in the contract's order: one quarter
+    car, :data:`TIMESERIES_COLUMNS`; otherwise (several vehicles, or a half car) ``t``,
+    the bridge's columns, then each vehicle's columns with its prefix: a quarter car's
+    :data:`VEHICLE_COLUMNS` (``v1.x``, ..., ``v1.w_contact``), a half car's
+    :data:`HALF_CAR_COLUMNS` (``v2.u_b``, ..., ``v2.w_contact2``)."""
+    if results.one_quarter_car:
         return list(TIMESERIES_COLUMNS)
-    return ["t", *BRIDGE_COLUMNS, *(vehicle_column(p, c) for p in results.vehicle_prefixes
-                                    for c in VEHICLE_COLUMNS)]
+    return ["t", *BRIDGE_COLUMNS, *(vehicle_column(p, c) for p, spec in
+                                    zip(results.vehicle_prefixes, results.scenario.fleet,
+                                        strict=True) for c in vehicle_columns(spec))]
 
 
 def column_order(results: Results) -> list[str]:
@@ -64,7 +71,7 @@ def column_order(results: Results) -> list[str]:
 
 
 def is_integer_column(name: str) -> bool:
-    """A count (``n_active``, ``v3.n_active``, ``iterations``, ...)."""
+    """A count (``n_active``, ``v3.n_active``, ``v1.n_active2``, ``iterations``, ...)."""
     return name in INTEGER_COLUMNS or name.rpartition(".")[2] in INTEGER_COLUMNS
 
 
@@ -120,7 +127,7 @@ def summary(results: Results) -> dict:
         "coupling": coupling,
         "wall_time_s": results.wall_time_s,
     }
-    if results.n_vehicles == 1:
+    if results.one_quarter_car:
         return _json_safe({
             **head,
             "static_midspan_deflection": results.static_midspan_deflection,
@@ -134,31 +141,64 @@ def summary(results: Results) -> dict:
     })
 
 
+def _extrema(column) -> dict[str, float]:
+    col = np.asarray(column)
+    return {"min": float(np.min(col)), "max": float(np.max(col))}
+
+
 def vehicle_summaries(results: Results) -> list[dict]:
-    """``summary.json``'s ``vehicles`` of a run with several vehicles: one entry each,
-    in the fleet's order, its extrema under the unprefixed column names."""
+    """``summary.json``'s ``vehicles`` of a run with prefixed columns (several vehicles,
+    or a half car): one entry each, in the fleet's order, its extrema under the
+    unprefixed column names; a half car's also with ``axles`` (front, rear) and the
+    extrema of its bounce acceleration and pitch."""
     entries = []
     spans = results.span_times()
-    for prefix, spec, span in zip(results.vehicle_prefixes, results.scenario.fleet, spans,
-                                  strict=True):
+    contacts = results.contacts
+    contact_spans = results.contact_span_times()
+    for j, (prefix, spec, span) in enumerate(zip(results.vehicle_prefixes, results.scenario.fleet,
+                                                 spans, strict=True), start=1):
         v, tire = spec.vehicle, spec.tire
         own = f"{prefix}."
-        extrema = {name[len(own):]: {"min": float(np.min(col)), "max": float(np.max(col))}
+        extrema = {name[len(own):]: _extrema(col)
                    for name, col in results.columns.items() if name.startswith(own)}
-        fz = np.asarray(results.column(prefix, "Fz"))
-        entries.append({
+        mine = [(c, cs) for c, cs in zip(contacts, contact_spans, strict=True) if c.j == j]
+        forces = [np.asarray(results[c.column("Fz")]) for c, _ in mine]
+        airborne = np.zeros(forces[0].shape, dtype=bool)
+        for fz in forces:
+            airborne |= fz == 0.0
+        entry = {
             "name": prefix,
+            "kind": spec.kind,
             "direction": v.direction,
             "speed": v.speed,
             "x_start": v.x_start,
             "tire_model": tire.model,
             "n_springs": tire.n_springs,
-            "weight": (v.m_v + v.m_t) * v.g,
+            "weight": vehicle_weight(spec),
             "on_span": None if span is None else list(span),
-            "max_Fz": float(np.max(fz)),
-            "airborne_samples": int(np.count_nonzero(fz == 0.0)),
-            "extrema": extrema,
-        })
+            "max_Fz": max(float(np.max(fz)) for fz in forces),
+            "airborne_samples": int(np.count_nonzero(airborne)),
+        }
+        if spec.half_car is not None:
+            h = spec.half_car
+            entry.update({
+                "wheelbase": h.wheelbase,
+                "static_axle_loads": list(static_axle_loads(spec)),
+                "axles": [{
+                    "axle": AXLE_NAMES[c.axle - 1],
+                    "x_start": c.x_start,
+                    "tire_model": c.tire.model,
+                    "n_springs": c.tire.n_springs,
+                    "static_load": c.static_load,
+                    "on_span": None if cs is None else list(cs),
+                    "max_Fz": float(np.max(fz)),
+                    "airborne_samples": int(np.count_nonzero(fz == 0.0)),
+                } for (c, cs), fz in zip(mine, forces, strict=True)],
+                **{name: _extrema(results.column(prefix, name))
+                   for name in ("a_b", "theta", "theta_acc")},
+            })
+        entry["extrema"] = extrema
+        entries.append(entry)
     return entries
 
 

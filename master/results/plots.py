@@ -4,8 +4,9 @@ Rendered with matplotlib's Agg canvas through ``matplotlib.figure.Figure``, not
 pyplot: no global state, no GUI backend, safe in worker processes and tests.
 Displacements are in mm, forces in kN; the time axis also shows the contact
 position, and the interval the vehicle is on the bridge is marked. A run with
-several vehicles (MODEL.md section 12) has its own set, :data:`TRAFFIC_PLOT_FILES`:
-each figure starts with a panel of the intervals each vehicle is on the span.
+several vehicles (MODEL.md section 12) or a half car (section 14) has its own set,
+:data:`TRAFFIC_PLOT_FILES` (and :data:`HALF_CAR_PLOT_FILES` with a half car): each
+figure starts with a panel of the intervals each vehicle is on the span.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from scipy import signal
 
-from cbv_cosim.results.data import Results, vehicle_column
+from cbv_cosim.results.data import ContactPoint, Results, static_axle_loads
 from cbv_cosim.roughness import ISO_CLASSES, target_psd
 from cbv_cosim.scenario import RoadConfig
 
@@ -27,7 +28,9 @@ PLOT_FILES = ("response_vehicle.png", "response_bridge.png", "contact.png", "roa
 # With several vehicles: the bridge with its quasi-static reference, every vehicle's
 # contact force, a row per vehicle, and vehicle 1's road.
 TRAFFIC_PLOT_FILES = ("response_bridge.png", "contact_forces.png", "vehicles.png", "road.png")
-ALL_PLOT_FILES = tuple(dict.fromkeys((*PLOT_FILES, *TRAFFIC_PLOT_FILES)))
+# With a half car (MODEL.md section 14), besides: its pitch acceleration and axle loads.
+HALF_CAR_PLOT_FILES = ("half_car.png",)
+ALL_PLOT_FILES = tuple(dict.fromkeys((*PLOT_FILES, *TRAFFIC_PLOT_FILES, *HALF_CAR_PLOT_FILES)))
 DPI = 100
 SEPARATION_COLOUR = "tab:red"
 
@@ -247,15 +250,34 @@ def _road_text(road: RoadConfig) -> str:
     return road.type if road.type in ("flat", "file") else f"{road.type} {road.road_class}"
 
 
-# --- several vehicles (MODEL.md section 12) ---------------------------------------------
+# --- several vehicles (MODEL.md section 12), half cars (section 14) -----------------------
 
 ARROWS = {"left-to-right": "\u2192", "right-to-left": "\u2190"}
+REAR_STYLE = "--"  # a half car's rear axle, beside its front axle's solid line
+
+
+def _tire_text(spec) -> str:
+    models = dict.fromkeys(t.model for t in spec.tires)
+    return "/".join(models)
 
 
 def vehicle_label(results: Results, j: int) -> str:
-    """``v2 (←, 10 m/s, RNMST)``: vehicle ``j`` (from 1), its direction, speed and tire."""
-    v, tire = results.scenario.fleet[j - 1].vehicle, results.scenario.fleet[j - 1].tire
-    return f"v{j} ({ARROWS[v.direction]}, {v.speed:g} m/s, {tire.model})"
+    """``v2 (←, 10 m/s, RNMST)``: vehicle ``j`` (from 1), its direction, speed and tire;
+    a half car ``v1 (→, 5 m/s, half car, NSST)`` (``NSST/NMST``: front/rear tires)."""
+    spec = results.scenario.fleet[j - 1]
+    v = spec.vehicle
+    if spec.half_car is None:
+        return f"v{j} ({ARROWS[v.direction]}, {v.speed:g} m/s, {spec.tire.model})"
+    return f"v{j} ({ARROWS[v.direction]}, {v.speed:g} m/s, half car, {_tire_text(spec)})"
+
+
+def contact_label(results: Results, contact: ContactPoint) -> str:
+    """A contact's legend entry: the vehicle's label for a quarter car; for a half car's
+    axles ``v1 front (→, 5 m/s, NSST)`` and ``v1 rear (...)``."""
+    if contact.axle is None:
+        return vehicle_label(results, contact.j)
+    v = contact.spec.vehicle
+    return f"{contact.name} ({ARROWS[v.direction]}, {v.speed:g} m/s, {contact.tire.model})"
 
 
 def _colour(j: int, n: int):
@@ -267,12 +289,18 @@ def _colour(j: int, n: int):
 
 def _describe_traffic(results: Results) -> str:
     s = results.scenario
-    return (f"{results.n_vehicles} vehicles, {_road_text(_lane_road(results))}, "
-            f"{s.coupling.method}")
+    n, halves = results.n_vehicles, len(results.half_car_prefixes)
+    if n == 1:
+        who = "1 half car" if halves else "1 vehicle"
+    else:
+        who = f"{n} vehicles" + (f" ({halves} half car{'s' if halves > 1 else ''})"
+                                 if halves else "")
+    return f"{who}, {_road_text(_lane_road(results))}, {s.coupling.method}"
 
 
 def _span_panel(results: Results, ax: Axes) -> None:
-    """One bar per vehicle over the time its contact centre is on the span (v1 on top)."""
+    """One bar per vehicle over the time its contact centre is on the span (v1 on top);
+    a half car's from its front axle's arrival to its rear axle's departure."""
     n = results.n_vehicles
     for j, span in enumerate(results.span_times(), start=1):
         if span is not None:
@@ -306,21 +334,24 @@ def _traffic_figure(results: Results, rows: int, height: float) -> tuple[Figure,
 
 
 def _on_span_mask(results: Results) -> np.ndarray:
-    """``(vehicles, samples)``: True where the contact centre is on the span."""
-    x = results.vehicle_positions()
+    """``(contacts, samples)``: True where each contact of :attr:`Results.contacts` is
+    on the span."""
+    x = results.contact_positions()
     return (x >= 0.0) & (x <= results.scenario.bridge.length)
 
 
 def plot_traffic_bridge(results: Results, path: Path) -> None:
     """Deflection (with the quasi-static reference of the DAF), velocity and acceleration
-    at the bridge sensor under several vehicles."""
+    at the bridge sensor under several vehicles (or a half car)."""
     s = results.scenario
     t = results["t"]
     fig, _, axes = _traffic_figure(results, 3, 7.5)
     w, v, a = axes
     w.plot(t, 1e3 * results["w_mid"], linewidth=0.8, color="C2", label="w at the sensor")
+    quasi = ("quasi-static: $-\\sum_j$ W$_j$ G(s, x$_j$(t))" if not results.half_car_prefixes
+             else "quasi-static: $-\\sum_k$ W$_k$ G(s, x$_k$(t)), every axle")
     w.plot(t, -1e3 * results.quasi_static_deflection(), color="k", linestyle="--",
-           linewidth=0.8, label="quasi-static: $-\\sum_j$ W$_j$ G(s, x$_j$(t))")
+           linewidth=0.8, label=quasi)
     w.axhline(-1e3 * results.static_reference, color="k", linestyle=":", linewidth=0.8,
               label="its largest value (the DAF's reference)")
     w.legend(loc="upper center", fontsize="small")
@@ -335,72 +366,149 @@ def plot_traffic_bridge(results: Results, path: Path) -> None:
 
 
 def plot_contact_forces(results: Results, path: Path) -> None:
-    """Every vehicle's contact force (faint while off the span), and the total load on
-    the bridge against the weights on the span."""
+    """Every contact's force (faint while off the span; a half car's rear axle dashed),
+    and the total load on the bridge against the static loads on the span."""
     t = results["t"]
     n = results.n_vehicles
+    contacts = results.contacts
     fig, _, (fz, total) = _traffic_figure(results, 2, 6.5)
     on = _on_span_mask(results)
-    weights = []
-    for j, prefix in enumerate(results.vehicle_prefixes, start=1):
-        v = results.scenario.fleet[j - 1].vehicle
-        weights.append((v.m_v + v.m_t) * v.g)
-        force = 1e-3 * np.asarray(results.column(prefix, "Fz"))
-        colour = _colour(j, n)
-        fz.plot(t, force, linewidth=0.6, color=colour, alpha=0.3)
-        fz.plot(t, np.where(on[j - 1], force, np.nan), linewidth=0.8, color=colour,
-                label=vehicle_label(results, j))
-    for k, weight in enumerate(sorted(set(weights))):
-        fz.axhline(1e-3 * weight, color="k", linestyle=":", linewidth=0.8,
-                   label="static loads (m_v+m_t) g" if k == 0 else None)
+    for k, c in enumerate(contacts):
+        force = 1e-3 * np.asarray(results[c.column("Fz")])
+        colour, style = _colour(c.j, n), REAR_STYLE if c.axle == 2 else "-"
+        fz.plot(t, force, linewidth=0.6, color=colour, alpha=0.3, linestyle=style)
+        fz.plot(t, np.where(on[k], force, np.nan), linewidth=0.8, color=colour,
+                linestyle=style, label=contact_label(results, c))
+    loads = [c.static_load for c in contacts]
+    what = "static axle loads" if results.half_car_prefixes else "static loads (m_v+m_t) g"
+    for k, load in enumerate(sorted(set(loads))):
+        fz.axhline(1e-3 * load, color="k", linestyle=":", linewidth=0.8,
+                   label=what if k == 0 else None)
     fz.set_ylabel("Fz: vertical force (kN)")
     fz.set_ylim(bottom=min(0.0, fz.get_ylim()[0]))
-    fz.legend(loc="lower right", fontsize="small", ncol=1 + (n - 1) // 8)
+    fz.legend(loc="lower right", fontsize="small", ncol=1 + (len(contacts) - 1) // 8)
 
-    if all(vehicle_column(p, "Fz_bridge") in results.columns for p in results.vehicle_prefixes):
-        load = sum(np.asarray(results.column(p, "Fz_bridge")) for p in results.vehicle_prefixes)
+    if all(c.column("Fz_bridge") in results.columns for c in contacts):
+        load = sum(np.asarray(results[c.column("Fz_bridge")]) for c in contacts)
         total.plot(t, 1e-3 * load, linewidth=0.8, color="C2",
                    label="sum of Fz on the bridge (springs on the span)")
-    on_weight = (np.asarray(weights)[:, None] * on).sum(axis=0)
+    on_weight = (np.asarray(loads)[:, None] * on).sum(axis=0)
     total.step(t, 1e-3 * on_weight, where="post", color="k", linestyle="--", linewidth=0.8,
-               label="weights of the vehicles on the span")
+               label="weights of the vehicles on the span" if not results.half_car_prefixes
+               else "static axle loads on the span")
     total.set_ylabel("load on the bridge (kN)")
     total.legend(loc="lower right", fontsize="small")
     fig.suptitle(f"Tire contact: {_describe_traffic(results)}")
     fig.savefig(path, dpi=DPI)
 
 
+def _mark_times(row, span, stop_time: float, colour="0.4") -> None:
+    if span is not None:
+        for t_mark in span:
+            if 0.0 < t_mark < stop_time:
+                for ax in row:
+                    ax.axvline(t_mark, color=colour, linestyle=":", linewidth=1.0)
+
+
 def plot_vehicles(results: Results, path: Path) -> None:
-    """A row per vehicle: sprung mass and wheel displacement, its time on the span
-    between dotted lines, separation shaded."""
+    """A row per vehicle: sprung mass and wheel displacement (a half car: body bounce
+    ``u_b`` with its pitch ``theta`` on a second axis, and both wheels), its time on
+    the span between dotted lines, separation shaded."""
     t = results["t"]
     n = results.n_vehicles
     height = 1.3 + 1.9 * n
     fig = Figure(figsize=(11, height))
+    # A half car's pitch axis on the right of its left panel needs room before the next.
+    wide = {"wspace": 0.4} if results.half_car_prefixes else {}
     axes = fig.subplots(n, 2, sharex=True, squeeze=False,
                         gridspec_kw={**MARGINS, "top": 1.0 - 0.85 / height,
-                                     "bottom": 0.55 / height, "hspace": 0.3})
+                                     "bottom": 0.55 / height, "hspace": 0.3, **wide})
     for ax in axes.flat:
         ax.grid(True, alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("time t (s)")
-    for j, (prefix, span) in enumerate(zip(results.vehicle_prefixes, results.span_times(),
-                                           strict=True), start=1):
+    for j, (prefix, spec, span) in enumerate(zip(results.vehicle_prefixes,
+                                                 results.scenario.fleet,
+                                                 results.span_times(), strict=True), start=1):
         row = axes[j - 1]
         colour = _colour(j, n)
-        row[0].plot(t, 1e3 * results.column(prefix, "u_v"), linewidth=0.8, color=colour)
-        row[1].plot(t, 1e3 * results.column(prefix, "u_t"), linewidth=0.8, color=colour)
-        row[0].set_ylabel("u_v: sprung mass (mm)", fontsize="small")
-        row[1].set_ylabel("u_t: wheel (mm)", fontsize="small")
         row[0].set_title(vehicle_label(results, j), loc="left", fontsize="medium",
                          color=colour)
-        _shade_separation(row[1], t, np.asarray(results.column(prefix, "n_active")) <= 0)
-        if span is not None:
-            for t_mark in span:
-                if 0.0 < t_mark < results.scenario.stop_time:
-                    for ax in row:
-                        ax.axvline(t_mark, color="0.4", linestyle=":", linewidth=1.0)
+        if spec.half_car is None:
+            row[0].plot(t, 1e3 * results.column(prefix, "u_v"), linewidth=0.8, color=colour)
+            row[1].plot(t, 1e3 * results.column(prefix, "u_t"), linewidth=0.8, color=colour)
+            row[0].set_ylabel("u_v: sprung mass (mm)", fontsize="small")
+            row[1].set_ylabel("u_t: wheel (mm)", fontsize="small")
+            _shade_separation(row[1], t, np.asarray(results.column(prefix, "n_active")) <= 0)
+        else:
+            _half_car_row(results, prefix, row, colour)
+        _mark_times(row, span, results.scenario.stop_time)
     fig.suptitle(f"Vehicle response: {_describe_traffic(results)}")
+    fig.savefig(path, dpi=DPI)
+
+
+PITCH_COLOUR = "0.25"
+
+
+def _half_car_row(results: Results, prefix: str, row, colour) -> None:
+    """A half car's row of ``vehicles.png``: ``u_b`` (left axis) and ``theta`` (right
+    axis, grey); the front (solid) and rear (dashed) wheels; either wheel's separation
+    shaded."""
+    t = results["t"]
+    body, wheels = row
+    body.plot(t, 1e3 * results.column(prefix, "u_b"), linewidth=0.8, color=colour,
+              label="u_b: bounce")
+    body.set_ylabel("u_b: body bounce (mm)", fontsize="small", color=colour)
+    pitch = body.twinx()
+    pitch.plot(t, 1e3 * results.column(prefix, "theta"), linewidth=0.8, color=PITCH_COLOUR,
+               linestyle=REAR_STYLE, label="theta: pitch")
+    pitch.set_ylabel("theta: pitch (mrad)", fontsize="small", color=PITCH_COLOUR)
+    lines = body.get_lines() + pitch.get_lines()
+    body.legend(lines, [line.get_label() for line in lines], loc="lower right",
+                fontsize="x-small")
+    separated = np.zeros(t.shape, dtype=bool)
+    for k, name in ((1, "front"), (2, "rear")):
+        wheels.plot(t, 1e3 * results.column(prefix, f"u_t{k}"), linewidth=0.8, color=colour,
+                    linestyle="-" if k == 1 else REAR_STYLE, label=f"u_t{k}: {name} wheel")
+        separated |= np.asarray(results.column(prefix, f"n_active{k}")) <= 0
+    wheels.set_ylabel("u_t1, u_t2: wheels (mm)", fontsize="small")
+    wheels.legend(loc="lower right", fontsize="x-small")
+    _shade_separation(wheels, t, separated)
+
+
+def plot_half_cars(results: Results, path: Path) -> None:
+    """Per half car: its body's pitch acceleration ``theta_acc`` and its axle loads
+    ``Fz1``, ``Fz2`` against the static axle loads, each axle's time on the span
+    between dotted lines and its separation shaded."""
+    t = results["t"]
+    n = results.n_vehicles
+    halves = [(j, p, spec) for j, (p, spec) in enumerate(
+        zip(results.vehicle_prefixes, results.scenario.fleet, strict=True), start=1)
+        if spec.half_car is not None]
+    fig, _, axes = _traffic_figure(results, 2 * len(halves), 4.2 * len(halves))
+    spans = results.contact_span_times()
+    by_contact = {(c.j, c.axle): span for c, span in zip(results.contacts, spans, strict=True)}
+    for h, (j, prefix, spec) in enumerate(halves):
+        acc, fz = axes[2 * h], axes[2 * h + 1]
+        colour = _colour(j, n)
+        acc.plot(t, results.column(prefix, "theta_acc"), linewidth=0.8, color=colour,
+                 label=f"theta_acc of {vehicle_label(results, j)}")
+        acc.set_ylabel(f"{prefix}: theta_acc\npitch acc. (rad/s$^2$)", fontsize="small")
+        acc.legend(loc="upper left", fontsize="small")
+        for k, (name, load) in enumerate(zip(("front", "rear"), static_axle_loads(spec),
+                                             strict=True), start=1):
+            style = "-" if k == 1 else REAR_STYLE
+            axle_colour = colour if k == 1 else PITCH_COLOUR
+            fz.plot(t, 1e-3 * np.asarray(results.column(prefix, f"Fz{k}")), linewidth=0.8,
+                    color=axle_colour, linestyle=style, label=f"Fz{k}: {name} axle")
+            fz.axhline(1e-3 * load, color=axle_colour, linestyle=":", linewidth=0.9,
+                       label=f"static {name} axle load {1e-3 * load:.4g} kN")
+            _shade_separation(fz, t, np.asarray(results.column(prefix, f"n_active{k}")) <= 0,
+                              label=False)
+            _mark_times([fz], by_contact[(j, k)], results.scenario.stop_time, axle_colour)
+        fz.set_ylabel(f"{prefix}: Fz1, Fz2\naxle loads (kN)", fontsize="small")
+        fz.legend(loc="lower right", fontsize="x-small", ncol=2)
+    fig.suptitle(f"Half car pitch and axle loads: {_describe_traffic(results)}")
     fig.savefig(path, dpi=DPI)
 
 
@@ -411,19 +519,29 @@ TRAFFIC_PLOTTERS: dict[str, Callable[[Results, Path], None]] = dict(
     zip(TRAFFIC_PLOT_FILES, (plot_traffic_bridge, plot_contact_forces, plot_vehicles, plot_road),
         strict=True)
 )
+HALF_CAR_PLOTTERS: dict[str, Callable[[Results, Path], None]] = dict(
+    zip(HALF_CAR_PLOT_FILES, (plot_half_cars,), strict=True)
+)
+
+
+def _plotters(results: Results) -> dict[str, Callable[[Results, Path], None]]:
+    if results.one_quarter_car:
+        return PLOTTERS
+    if results.half_car_prefixes:
+        return {**TRAFFIC_PLOTTERS, **HALF_CAR_PLOTTERS}
+    return TRAFFIC_PLOTTERS
 
 
 def plot_files(results: Results) -> tuple[str, ...]:
-    """The figures a run writes: :data:`PLOT_FILES` for one vehicle, else
-    :data:`TRAFFIC_PLOT_FILES`."""
-    return PLOT_FILES if results.n_vehicles == 1 else TRAFFIC_PLOT_FILES
+    """The figures a run writes: :data:`PLOT_FILES` for one quarter car, else
+    :data:`TRAFFIC_PLOT_FILES`, and :data:`HALF_CAR_PLOT_FILES` with a half car."""
+    return tuple(_plotters(results))
 
 
 def write_plots(results: Results, out_dir: Path) -> list[Path]:
     """Every figure of :func:`plot_files` into ``out_dir``."""
-    plotters = PLOTTERS if results.n_vehicles == 1 else TRAFFIC_PLOTTERS
     paths = []
-    for name, plot in plotters.items():
+    for name, plot in _plotters(results).items():
         plot(results, out_dir / name)
         paths.append(out_dir / name)
     return paths
