@@ -161,9 +161,6 @@ def test_static_start_carries_the_axle_loads(params, model):
                                atol=1e-11 * np.max(np.abs(start)) + slack)
 
 
-@pytest.mark.xfail(strict=True, reason="WheelSolver.static (vehicle_tire/wheel.py) bisects "
-                   "away from an exact first guess (g == 0 sets hi = u, and u + 0 is not "
-                   "strictly inside the bracket), then stops within NEWTON_TOL of the root")
 @pytest.mark.parametrize("params", STATIC_CASES, ids=STATIC_IDS)
 def test_static_nsst_load_is_exact(params):
     car = HalfCar(**params)

@@ -42,6 +42,8 @@ class WheelSolver:
         for _ in range(200):
             res = contact.evaluate(u, 0.0, h, zero)
             g = res.Fz - weight
+            if g == 0.0:  # exact (NSST, or every spring touching, from the first guess)
+                return u
             if g > 0:
                 lo = u
             else:
