@@ -160,12 +160,12 @@ def _rewrite(fmu, edit) -> None:
     original.unlink()
 
 
-def test_cbv_build_contacts_writes_the_three_fmus(tmp_path, capsys):
+def test_cbv_build_contacts_writes_the_bridge_beside_the_others(tmp_path, capsys):
     out = tmp_path / "built"
     status, stdout, stderr = cbv(capsys, "build", "--contacts", str(K), "--out", str(out))
     assert status == 0, stderr
     fmus = sorted(p.name for p in out.glob("*.fmu"))
-    assert fmus == ["Bridge.fmu", f"{MODEL}.fmu", "VehicleTire.fmu"]
+    assert fmus == ["Bridge.fmu", f"{MODEL}.fmu", "HalfCar.fmu", "VehicleTire.fmu"]
     assert f"{MODEL}: {out / f'{MODEL}.fmu'}" in stdout
     assert builder.stale_fmus(out, (K,)) == []
     assert builder.damaged_fmus(out, (K,)) == []
