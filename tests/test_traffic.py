@@ -181,7 +181,8 @@ def test_errors_name_the_vehicle_and_key(data, fragments):
 def test_an_unknown_type_is_named_with_the_nearest_one():
     message = error_of({"vehicle_types": {"truck": {}, "car": {}},
                         "vehicles": [{"type": "car"}, {"type": "truk"}]})
-    assert message.startswith('vehicles[2].type = "truk" is neither a vehicle type nor a [vehicle_types] entry')
+    assert message.startswith(
+        'vehicles[2].type = "truk" is neither a vehicle type nor a [vehicle_types] entry')
     assert "did you mean 'truck'?" in message
     assert "(quarter_car, half_car)" in error_of({"vehicles": [{"type": "car"}]})
 
