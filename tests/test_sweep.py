@@ -274,7 +274,8 @@ def test_workers_elsewhere_build_the_fmus_once_per_machine(monkeypatch, schedule
     here = sweep.FmuSource("/client/fmus", worker._host())
     assert worker.worker_fmu_dir(here) == Path("/client/fmus")  # same machine: the client's
     builds = []
-    monkeypatch.setattr(worker, "ensure_fmus", lambda d, contacts=1: builds.append(d) or Path("/own/fmus"))
+    monkeypatch.setattr(worker, "ensure_fmus",
+                        lambda d, contacts=1: builds.append(d) or Path("/own/fmus"))
     monkeypatch.setattr(worker, "_WORKER_FMU_DIRS", {})
     monkeypatch.setattr(worker, "_host", lambda: "another-machine")
     with distributed.Client(scheduler):  # the lock lives on the scheduler
