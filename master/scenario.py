@@ -837,13 +837,14 @@ def validate(s: Scenario) -> Scenario:
     return scenario_from_dict(scenario_to_dict(s))
 
 
-_VEHICLE_KEY = re.compile(r"^vehicles\[(\d+)\]\.((?:tire\.|road\.)?[A-Za-z_]\w*)$")
+_VEHICLE_KEY = re.compile(r"^vehicles\[(\d+)\]\.((?:tire2?\.|road\.)?[A-Za-z_]\w*)$")
 
 
 def split_key(key: str) -> tuple[Any, ...] | None:
     """The path of a dotted scenario key, or None if it is not one: ``section.key``, or
     one listed vehicle's ``vehicles[J].key``, ``vehicles[J].tire.key``,
-    ``vehicles[J].road.key`` (J from 1) -> ``("vehicles", J - 1, "tire", "key")``."""
+    ``vehicles[J].tire2.key``, ``vehicles[J].road.key`` (J from 1) ->
+    ``("vehicles", J - 1, "tire", "key")``."""
     m = _VEHICLE_KEY.match(key)
     if m:
         j = int(m.group(1))
