@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cbv_cosim.results import spans
 from cbv_cosim.scenario import Scenario, VehicleSpec
 
 FLAT_ROAD_MARGIN = 1.0  # m
@@ -229,6 +230,9 @@ class Results:
         half car's axle loads at its two axles (the rear ``a_1 + a_2`` behind the front);
         a load counts while ``0 <= x_k <= L``."""
         b = self.scenario.bridge
+        if not b.is_exact_sine:  # the deck's own influence line (MODEL.md section 13)
+            return spans.quasi_static(self, spans.influence(spans.deck_beam(self.scenario),
+                                                             b.sensor))
         x = self.contact_positions()
         weights = np.array([c.static_load for c in self.contacts])
         on = (x >= 0.0) & (x <= b.length)
@@ -241,7 +245,7 @@ class Results:
         quarter car (MODEL.md section 9), else (several vehicles, or a half car) the
         largest quasi-static deflection at the sensor over the run, ``max_t`` of
         :meth:`quasi_static_deflection` (section 12)."""
-        if self.one_quarter_car:
+        if self.one_quarter_car and self.scenario.bridge.is_exact_sine:
             return self.static_midspan_deflection
         q = self.quasi_static_deflection()
         return float(q.max()) if q.size else 0.0
@@ -251,7 +255,7 @@ class Results:
         """Dynamic amplification factor: max |w_mid| over :attr:`static_reference`
         (nan when no load is ever on the span)."""
         peak = np.max(np.abs(self.columns["w_mid"]))
-        if self.one_quarter_car:
+        if self.one_quarter_car and self.scenario.bridge.is_exact_sine:
             return float(peak / self.static_midspan_deflection)
         reference = self.static_reference
         return float(peak / reference) if reference > 0.0 else math.nan

@@ -33,6 +33,7 @@ from cbv_cosim.results.data import (
     vehicle_columns,
     vehicle_weight,
 )
+from cbv_cosim.results.spans import span_summary
 from cbv_cosim.scenario import scenario_to_dict
 from cbv_cosim.vehicle_tire.road import write_road_csv
 
@@ -127,16 +128,23 @@ def summary(results: Results) -> dict:
         "coupling": coupling,
         "wall_time_s": results.wall_time_s,
     }
+    # A deck of several spans: each span's extremes and DAF, and the reactions.
+    deck = span_summary(results) or {}
     if results.one_quarter_car:
+        reference = ({"static_midspan_deflection": results.static_midspan_deflection}
+                     if results.scenario.bridge.is_exact_sine
+                     else {"static_reference": results.static_reference})
         return _json_safe({
             **head,
-            "static_midspan_deflection": results.static_midspan_deflection,
+            **reference,
+            **deck,
             "scenario": scenario_to_dict(results.scenario),
         })
     return _json_safe({
         **head,
         "static_reference": results.static_reference,
         "vehicles": vehicle_summaries(results),
+        **deck,
         "scenario": scenario_to_dict(results.scenario),
     })
 
