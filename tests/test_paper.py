@@ -11,6 +11,7 @@ say why in the change.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 import re
@@ -23,12 +24,17 @@ import pytest
 from click.testing import CliRunner
 from matplotlib.image import imread
 
+from cbv_cosim import api
+from cbv_cosim.paper import beyond, half_car
 from cbv_cosim.paper.analysis import bands, peak, settle_time
 from cbv_cosim.paper.claims import evaluate_claims
 from cbv_cosim.paper.command import paper_command
 from cbv_cosim.paper.data import MODELS, QUANTITIES, SCENARIOS, STATS, TABLE_I
+from cbv_cosim.paper.half_car import HALF_CAR_MODELS
 from cbv_cosim.paper.outputs import FIGURES, REPORT_HTML, REPORT_MD, TABLE_CSV, TABLE_MD
 from cbv_cosim.paper.runs import INITIAL_STATES, Case, paper_scenario, run_cases
+from cbv_cosim.roughness import road_for_scenario
+from cbv_cosim.scenario import Scenario, VehicleSpec
 
 CELLS = len(SCENARIOS) * len(MODELS) * len(QUANTITIES) * len(STATS)  # 2 x 3 x 9 x 2
 
@@ -243,3 +249,155 @@ def test_start_transient_outlasts_the_papers_tenth_of_a_second(full_runs):
     main, start = full_runs
     for model in MODELS:
         assert settle_time(main[("PT1", model)], start[("PT1", model)]) > 0.5, model
+
+
+# ----------------------------------------------------------------- beyond the paper: half car
+
+
+HALF_CAR_RUNS = [f"{sc.lower()}_{m.lower()}_static_half_car_monolithic"
+                 for sc in SCENARIOS for m in HALF_CAR_MODELS]
+
+
+def _beyond_table(md: str) -> list[list[str]]:
+    lines = md[md.index("| pavement | model | vehicle |"):].splitlines()
+    return [[c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+            for line in lines[2:] if line.startswith("|")]
+
+
+def test_beyond_the_paper_section_comes_last_and_says_so(quick_out):
+    md = (quick_out / REPORT_MD).read_text()
+    html = (quick_out / REPORT_HTML).read_text()
+    heading = "## Beyond the paper: the two pavements with a half car"
+    assert md.count(heading) == 1
+    # After every section of the paper's own, marked as not part of the paper.
+    headings = re.findall(r"^## (.+)$", md, flags=re.M)
+    assert headings[-1] == heading[3:]
+    section = md[md.index(heading):]
+    assert section.startswith(heading + "\n\n> **Beyond the paper.**")
+    assert "Beyond the paper" not in md[:md.index(heading)]  # nor the paper's sections
+    assert '<p class="banner"><strong>Beyond the paper.</strong>' in html
+    for name in (FIGURES["half_car_pitch"], FIGURES["half_car_axles"]):
+        assert f"]({name})" in section
+    assert "dynamic index `I_b/(m_b a_1 a_2)` = 0.8" in section
+    assert "250 springs for RNMST" in section
+
+
+def test_beyond_table_has_a_half_and_a_quarter_car_row_per_case(quick_out):
+    rows = _beyond_table((quick_out / REPORT_MD).read_text())
+    expected = [[sc, m, v] for sc in SCENARIOS for m in HALF_CAR_MODELS
+                for v in ("half car", "quarter car")]
+    assert [r[:3] for r in rows] == expected
+    number = re.compile(r"^-?[0-9.]+(e[+-]?\d+)? / -?[0-9.]+(e[+-]?\d+)?$")
+    for r in rows:
+        assert len(r) == 10, r
+        half = r[2] == "half car"
+        # theta'' and the rear axle only for the half car
+        for cell in (r[3], r[6]):
+            assert number.match(cell) if half else cell == "–", r
+        assert number.match(r[4]) and number.match(r[5]), r
+        assert r[7] == ("294.3 / 294.3" if half else "588.6"), r
+        assert 0.8 < float(r[9]) < 1.3, r  # DAF
+
+
+def test_beyond_findings_are_the_computed_ones(quick_out):
+    md = (quick_out / REPORT_MD).read_text()
+    section = md[md.index("### What the numbers say"):]
+    items = section[:section.index("\n\n###")].splitlines()[2:]
+    assert len(items) == 6 and all(i.startswith("- ") for i in items)
+    # Which sentence is chosen follows the numbers: NSST's pitch below RNMST's flips it.
+    rows = [{"scenario": "PT1", "model": m, "vehicle": "half car", "theta_acc": (-p, p),
+             "a_body": (-1.0, 1.0), "Fz": [(0.0, 2.0), (0.0, 2.0)], "W": [1.0, 1.0],
+             "load_factor": [f, f], "daf": 1.0}
+            for m, p, f in (("NSST", 1.0, 0.5), ("RNMST", 2.0, 1.0))]
+    text = beyond.findings(rows)
+    assert text[0].startswith("Pitch: NSST's peak pitch acceleration is below RNMST's")
+    assert "(NSST/RNMST) being 0.50 (PT1)." in text[0]
+    assert "here RNMST's footprint loads the axles harder (0.50)" in text[2]
+
+
+def test_half_car_runs_are_saved_and_start_at_their_static_axle_loads(quick_out):
+    for key in HALF_CAR_RUNS:
+        run = quick_out / "runs" / key
+        assert (run / "summary.json").is_file(), run
+        data = np.load(run / "timeseries.npz")
+        sc = key[:3].upper()
+        s = paper_scenario(Case(sc, "RNMST", "static", "monolithic", purpose="half_car",
+                                vehicle="half_car"))
+        h = s.fleet[0].half_car
+        w = (0.5 * h.m_b + h.m_t1) * s.fleet[0].vehicle.g
+        assert half_car.axle_loads(s) == pytest.approx((w, w), rel=1e-15)
+        for axle in (1, 2):
+            # On the rough road the tire damper sees V r' at t = 0 (c_t/2 V r', up to
+            # 500 N at 20 m/s); exact on a flat road (below).
+            assert data[f"v1.Fz{axle}"][0] == pytest.approx(w, rel=5e-3), (key, axle)
+
+
+def _paper_half_car(sc: str, model: str, dynamic_index: float = half_car.DYNAMIC_INDEX,
+                    **sim) -> Scenario:
+    quarter = paper_scenario(Case(sc, model, "static", "monolithic"))
+    quarter = dataclasses.replace(
+        quarter, simulation=dataclasses.replace(quarter.simulation, **sim))
+    return half_car.half_car_scenario(quarter, dynamic_index)
+
+
+def test_half_car_is_the_papers_quarter_car_split_over_two_axles():
+    s = _paper_half_car("PT1", "RNMST")
+    q = half_car.quarter_of(s)
+    h, tire = s.fleet[0].half_car, s.fleet[0].tire
+    v = q.vehicle
+    assert (h.m_b, h.m_t1, h.m_t2) == (v.m_v, v.m_t / 2, v.m_t / 2)
+    assert (h.k_s1, h.c_s1) == (h.k_s2, h.c_s2) == (v.k_s / 2, v.c_s / 2)
+    assert (tire.k_t, tire.c_t, tire.n_springs) == (q.tire.k_t / 2, q.tire.c_t / 2, 250)
+    assert s.fleet[0].tires == (tire, tire)
+    assert h.I_b / (h.m_b * h.a_1 * h.a_2) == pytest.approx(0.8)
+    # The run lasts until the rear axle leaves the span, a wheelbase longer.
+    assert s.stop_time == pytest.approx(q.stop_time + h.wheelbase / v.speed)
+
+
+@pytest.mark.parametrize("sc", list(SCENARIOS))
+def test_half_car_reads_the_quarter_cars_road(sc):
+    s = _paper_half_car(sc, "RNMST")
+    road, quarter = half_car.half_car_road(s), road_for_scenario(half_car.quarter_of(s))
+    i = int(np.argmin(np.abs(road.x - quarter.x[0])))
+    assert road.x[0] < quarter.x[0] - 3.9 and road.x[-1] > quarter.x[-1] + 3.9
+    np.testing.assert_allclose(road.x[i:i + quarter.x.size], quarter.x, rtol=0, atol=1e-12)
+    # PT2 exactly; PT1's harmonics on another grid to rounding (1e-14 m).
+    np.testing.assert_allclose(road.z[i:i + quarter.x.size], quarter.z, rtol=0, atol=1e-13)
+    # The continuation joins on without a step: its steps are the road's own.
+    step = np.max(np.abs(np.diff(quarter.z)))
+    j = i + quarter.x.size
+    assert np.max(np.abs(np.diff(road.z[i - 2:i + 2]))) <= 2.0 * step
+    assert np.max(np.abs(np.diff(road.z[j - 2:j + 2]))) <= 2.0 * step
+    assert np.max(np.abs(np.diff(road.z))) <= 2.0 * step
+
+
+def test_half_car_static_axle_loads_on_a_flat_road():
+    s = _paper_half_car("PT2", "RNMST", stop_time=0.01)
+    s = dataclasses.replace(s, road=dataclasses.replace(s.road, type="flat"))
+    r = half_car.run(s)
+    h, g = s.fleet[0].half_car, s.fleet[0].vehicle.g
+    for axle in (1, 2):
+        assert half_car.column(r, f"Fz{axle}")[0] == pytest.approx(
+            (h.m_b / 2 + h.m_t1) * g, rel=1e-12)
+
+
+def test_decoupled_half_car_is_two_quarter_cars():
+    # Dynamic index 1 (MODEL.md section 14): the half car is two quarter cars with half
+    # the body each, the rear one a wheelbase behind, on the same bridge and road.
+    s = _paper_half_car("PT2", "RNMST", dynamic_index=1.0, stop_time=0.4)
+    spec = s.fleet[0]
+    h = spec.half_car
+    v = dataclasses.replace(spec.vehicle, m_v=h.m_b / 2, m_t=h.m_t1, k_s=h.k_s1, c_s=h.c_s1)
+    pair = dataclasses.replace(s, vehicles=(
+        VehicleSpec(vehicle=v, tire=spec.tire),
+        VehicleSpec(vehicle=dataclasses.replace(v, x_start=v.x_start - h.wheelbase),
+                    tire=spec.tire)))
+    one, two = api.run(s), api.run(pair)
+    np.testing.assert_allclose(one["w_mid"], two["w_mid"], rtol=0, atol=1e-12)
+    for axle in (1, 2):
+        np.testing.assert_allclose(one[f"v1.Fz{axle}"], two[f"v{axle}.Fz"], rtol=1e-9,
+                                   atol=1e-3)
+        np.testing.assert_allclose(one[f"v1.u_t{axle}"], two[f"v{axle}.u_t"], rtol=0,
+                                   atol=1e-12)
+    z1 = np.asarray(one["v1.u_b"]) + h.a_1 * np.asarray(one["v1.theta"])
+    np.testing.assert_allclose(z1, two["v1.u_v"], rtol=0, atol=1e-12)

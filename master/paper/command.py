@@ -17,6 +17,11 @@ with ``--jobs`` -> numbers (:mod:`.analysis`, :mod:`.claims`, :mod:`.findings`)
 - ``claims.json``: the paper's qualitative claims with our verdicts and numbers;
 - ``fig12_spring_forces_<pt>.csv``: the per-spring forces of Fig. 12;
 - ``runs/<case>/``: each run's ``timeseries.csv``, ``summary.json``, ``road.csv``.
+
+Beyond the paper, the report ends with a section of its own (:mod:`.beyond`): both
+pavements crossed by a half car built from the paper's quarter car (:mod:`.half_car`,
+four monolithic runs, ``runs/*_half_car_monolithic/``), with its table, findings and
+the figures ``beyond_half_car_*.png`` (:mod:`.figures_half_car`).
 """
 
 from __future__ import annotations
@@ -131,7 +136,8 @@ def paper_command(out_dir: Path, method: str, jobs: int | None, quick: bool, see
                      fmu_dir=fmu_dir, progress=not quiet)
     if quiet:
         return
-    click.echo(f"{len(out.runs.cases)} runs in {out.run_time_s:.1f} s, report in "
+    n_runs = len(out.runs.cases) + len(out.runs.half_car)
+    click.echo(f"{n_runs} runs in {out.run_time_s:.1f} s, report in "
                f"{out.wall_time_s:.1f} s: {out.out_dir / REPORT_HTML}")
     for c in out.claims:
         click.echo(f"  {c.verdict:>16}: {c.paper}")

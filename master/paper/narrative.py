@@ -6,7 +6,7 @@ from __future__ import annotations
 import datetime as _dt
 from pathlib import Path
 
-from cbv_cosim.paper import findings
+from cbv_cosim.paper import beyond, findings
 from cbv_cosim.paper.analysis import (
     HIGH_BAND,
     LOW_BAND,
@@ -45,7 +45,8 @@ def build_report(runs: PaperRuns, claims: list[Claim], seed_claims: dict[int, li
                  seed: int, jobs: int, run_time: float, elapsed: float) -> Report:
     rep = Report(fill("report.title"))
     rep.add(Para(fill("report.intro", stamp=_dt.datetime.now().strftime("%Y-%m-%d %H:%M"),
-                      method=method, seed=seed, runs=len(runs.cases), run_time=run_time,
+                      method=method, seed=seed, runs=len(runs.cases) + len(runs.half_car),
+                      run_time=run_time,
                       jobs=jobs, plural="es" if jobs > 1 else "",
                       report_time=elapsed - run_time)))
     if quick:
@@ -95,6 +96,7 @@ def build_report(runs: PaperRuns, claims: list[Claim], seed_claims: dict[int, li
     rep.add(Heading(3, fill("equations.heading")),
             Bullets(fill_items("equations", dt=runs.some_scenario().simulation.dt)))
     _inside(rep, runs)
+    beyond.add_section(rep, runs, captions, out_dir)
     return rep
 
 

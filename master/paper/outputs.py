@@ -30,12 +30,16 @@ FIGURES = {
     "fig12": "fig12_footprint_forces.png",
     "start": "initial_state.png",
     "table1": "table1_overview.png",
+    # Beyond the paper (:mod:`.beyond`): the half car.
+    "half_car_pitch": "beyond_half_car_pitch.png",
+    "half_car_axles": "beyond_half_car_axle_loads.png",
 }
 TABLE_MD, TABLE_CSV = "table1.md", "table1.csv"
 REPORT_MD, REPORT_HTML, CLAIMS_JSON = "report.md", "report.html", "claims.json"
 
 # The modules of the figure functions (imported where a figure is drawn: matplotlib).
-FIGURE_MODULES = ("cbv_cosim.paper.figures", "cbv_cosim.paper.figures_contact")
+FIGURE_MODULES = ("cbv_cosim.paper.figures", "cbv_cosim.paper.figures_contact",
+                  "cbv_cosim.paper.figures_half_car")
 
 
 # ----------------------------------------------------------------- figures
@@ -65,6 +69,11 @@ def figure_tasks(runs: PaperRuns, out_dir: Path, method: str) -> list[tuple[str,
     tasks.append(("fig12", "fig_footprint", (runs.fig12, path("fig12"), method)))
     if runs.start:
         tasks.append(("start", "fig_initial_state", (runs.main, runs.start, path("start"))))
+    if runs.half_car:
+        tasks.append(("half_car_pitch", "fig_half_car_pitch", (runs.half_car,
+                                                               path("half_car_pitch"))))
+        tasks.append(("half_car_axles", "fig_half_car_axles", (runs.half_car,
+                                                               path("half_car_axles"))))
     return tasks
 
 

@@ -7,7 +7,8 @@ pavements times its three tire models are run from both initial states
 Two further kinds of run support the report: per-spring forces for Fig. 12 come
 from the monolithic solver (the co-simulation interface does not carry them),
 and a flat-road run per speed separates the moving-load response from the
-roughness-driven one.
+roughness-driven one. Beyond the paper, both pavements are also crossed by a half
+car built from the quarter car (:mod:`.half_car`, monolithic).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from tqdm import tqdm
 from cbv_cosim import api
 from cbv_cosim.errors import RunError, describe
 from cbv_cosim.fmu_build.cache import ensure_fmus
+from cbv_cosim.paper import half_car
 from cbv_cosim.paper.data import MODELS, N_SPRINGS, SCENARIOS
 from cbv_cosim.results import Results
 from cbv_cosim.results.files import SUMMARY, write_summary_json
@@ -52,9 +54,11 @@ class Case:
     initial_state: str = "static"
     method: str = "implicit"
     road: str = "paper"  # "paper": the scenario's pavement; "flat": reference run
-    purpose: str = "main"  # "main", "start" (unloaded), "fig12", "flat", "seeds", "dt"
+    # "main", "start" (unloaded), "fig12", "flat", "seeds", "dt", "half_car" (beyond the paper)
+    purpose: str = "main"
     seed_offset: int = 0  # added to the report's road seed ("seeds": other realisations)
     dt_factor: float = 1.0  # times the scenario's time step ("dt": the time-step check)
+    vehicle: str = "quarter_car"  # or "half_car" (:mod:`.half_car`)
 
     @property
     def key(self) -> str:
@@ -65,7 +69,9 @@ class Case:
             parts.append(f"seed+{self.seed_offset}")
         if self.dt_factor != 1.0:
             parts.append(f"dt_x{self.dt_factor:g}")
-        if self.purpose in ("fig12", "seeds", "flat", "dt"):
+        if self.vehicle != "quarter_car":
+            parts.append(self.vehicle)
+        if self.purpose in ("fig12", "seeds", "flat", "dt", "half_car"):
             parts.append(self.method)
         return "_".join(parts)
 
@@ -73,7 +79,8 @@ class Case:
 def paper_scenario(case: Case, *, base: Scenario | None = None, seed: int = 0,
                    quick: bool = False) -> Scenario:
     """The validated scenario of a case: MODEL.md section 10 defaults plus the
-    paper's pavement, speed, tire model and spring count."""
+    paper's pavement, speed, tire model and spring count (a half car case: the half
+    car built from that quarter car, :func:`.half_car.half_car_scenario`)."""
     base = Scenario() if base is None else base
     p = SCENARIOS[case.scenario]
     road = dataclasses.replace(base.road, type="flat" if case.road == "flat" else p.road_type,
@@ -92,6 +99,8 @@ def paper_scenario(case: Case, *, base: Scenario | None = None, seed: int = 0,
         simulation=sim,
         coupling=dataclasses.replace(base.coupling, method=case.method),
     )
+    if case.vehicle == "half_car":
+        return half_car.half_car_scenario(validate(s))
     return validate(s)
 
 
@@ -118,7 +127,14 @@ def paper_cases(method: str, other_seeds: int = OTHER_SEEDS,
               for k in range(1, other_seeds + 1) for sc in SCENARIOS for model in MODELS]
     cases += [Case(sc, model, "static", "monolithic", purpose="dt", dt_factor=0.5)
               for sc in SCENARIOS for model in dt_check]
+    cases += half_car_cases()
     return cases
+
+
+def half_car_cases() -> list[Case]:
+    """Beyond the paper: both pavements with the half car, NSST and RNMST, monolithic."""
+    return [Case(sc, model, "static", "monolithic", purpose="half_car", vehicle="half_car")
+            for sc in SCENARIOS for model in half_car.HALF_CAR_MODELS]
 
 
 def fig12_case(method: str, scenario: str) -> Case:
@@ -130,14 +146,17 @@ def fig12_case(method: str, scenario: str) -> Case:
 
 def _keeps_spring_forces(case: Case) -> bool:
     return case.model == "RNMST" and case.method == "monolithic" and case.road == "paper" \
-        and case.initial_state == "static"
+        and case.initial_state == "static" and case.vehicle == "quarter_car"
 
 
 def run_case(case: Case, scenario: Scenario, out_dir: Path | None,
              fmu_dir: str | Path | None) -> tuple[Case, Results]:
     """One run, its files written to ``out_dir`` (a worker process calls this)."""
     try:
-        results = api.run(scenario, fmu_dir=fmu_dir)
+        if case.vehicle == "half_car":
+            results = half_car.run(scenario)
+        else:
+            results = api.run(scenario, fmu_dir=fmu_dir)
     except ScenarioError:
         raise  # a solver that is not available: nothing ran, the message says why
     except Exception as exc:
@@ -237,7 +256,9 @@ class PaperRuns:
     flat: dict[tuple[str, str], Results] = field(default_factory=dict)
     seeds: dict[int, dict[tuple[str, str], Results]] = field(default_factory=dict)
     half_dt: dict[tuple[str, str], Results] = field(default_factory=dict)  # dt / 2, monolithic
+    # The paper's runs and their supporting runs (the half car's are not among them).
     cases: dict[Case, Results] = field(default_factory=dict)
+    half_car: dict[tuple[str, str], Results] = field(default_factory=dict)  # beyond the paper
 
     def reference(self, sc: str, model: str) -> Results | None:
         """The main run of a case (the report's time step)."""
@@ -249,10 +270,12 @@ class PaperRuns:
 
     @classmethod
     def sort(cls, method: str, results: dict[Case, Results]) -> PaperRuns:
-        runs = cls(method, cases=results)
+        runs = cls(method, cases={c: r for c, r in results.items() if c.vehicle == "quarter_car"})
         for case, r in results.items():
             key = (case.scenario, case.model)
-            if case.purpose == "main":
+            if case.vehicle == "half_car":
+                runs.half_car[key] = r
+            elif case.purpose == "main":
                 runs.main[key] = r
             elif case.purpose == "start":
                 runs.start[key] = r
