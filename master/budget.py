@@ -72,41 +72,61 @@ def available_memory() -> float:
 
 
 def estimate(s: Scenario) -> Budget:
-    """The sizes and the estimated memory and time of a run of ``s``."""
+    """The sizes and the estimated memory and time of a run of ``s``: every vehicle's
+    tires and columns, and each lane's road over its vehicles' paths."""
     steps = s.n_steps
-    path = abs(s.vehicle.speed * s.stop_time) + s.tire.footprint_length + 2 * ROAD_MARGIN
-    road = s.road
-    samples = 0 if road.type in ("flat", "file") else math.ceil(path / road.dx)
-    harmonics = 0
-    if road.type == "iso8608":
-        harmonics = road.n_harmonics or math.ceil(s.bridge.length / (2 * road.dx))
-    springs = 1 if s.tire.model == "NSST" else s.tire.n_springs
+    fleet = s.fleet
+    contacts = s.contact_points
+    lanes: dict = {}
+    for spec in fleet:
+        reach = abs(spec.vehicle.speed * s.stop_time) + spec.wheelbase + max(
+            t.footprint_length for t in spec.tires)
+        road = s.road_of(spec)
+        lanes[road] = max(lanes.get(road, 0.0), reach + 2 * ROAD_MARGIN)
+    samples = sum(0 if road.type in ("flat", "file") else math.ceil(path / road.dx)
+                  for road, path in lanes.items())
+    harmonics = sum(road.n_harmonics or math.ceil(s.bridge.length / (2 * road.dx))
+                    for road in lanes if road.type == "iso8608")
+    springs = sum(1 if t.model == "NSST" else t.n_springs for spec in fleet for t in spec.tires)
     modes = s.bridge.modes
+    path = max(lanes.values())
     # A long road comes from a long run, a dense one from a small road.dx.
     road_key = ("simulation.stop_time" if s.simulation.stop_time is not None
                 and path > 100 * s.bridge.length else "road.dx")
+    # The monolithic system's matrices (A, the Jacobian and its LU) over every DOF.
+    unknowns = sum(4 if spec.half_car is not None else 2 for spec in fleet) + modes
     costs = {
-        "simulation.dt": (steps + 1) * ROW_BYTES,
+        "simulation.dt": (steps + 1) * ROW_BYTES * contacts,
         road_key: samples * ROAD_SAMPLE_BYTES,
         "road.n_harmonics": harmonics * HARMONIC_BYTES,
         "tire.n_springs": springs * SPRING_BYTES
         + ((steps + 1) * springs * 8 if s.coupling.method == "monolithic" else 0),
         "bridge.modes": float(modes) ** 2 * MODE2_BYTES,
+        "vehicles": 4.0 * unknowns**2 * 8,
     }
     if s.simulation.dt >= 1e-4:  # many steps from a long run rather than a small step
         costs["simulation.stop_time"] = costs.get("simulation.stop_time", 0.0) + costs.pop(
             "simulation.dt")
     largest = max(costs.items(), key=lambda kv: kv[1])
-    per_step = STEP_BASE_S + STEP_PER_SPRING_S * springs
+    per_step = STEP_BASE_S * contacts + STEP_PER_SPRING_S * springs
     if s.coupling.method == "implicit":
         per_step *= IMPLICIT_FACTOR
     return Budget(steps, samples, springs, modes, float(sum(costs.values())), steps * per_step,
                   largest)
 
 
+MAX_FMU_CONTACTS = 256  # co-simulation: a Bridge FMU with as many contact points
+
+
 def check(s: Scenario, available: float | None = None) -> Budget:
     """The run's budget, or an :class:`InputError` naming the key whose size cannot be
     met in the machine's memory (nothing has run)."""
+    if s.coupling.method != "monolithic" and s.contact_points > MAX_FMU_CONTACTS:
+        raise InputError(
+            f"vehicles: {len(s.fleet)} vehicles put {s.contact_points} contact points on the "
+            f"bridge; a co-simulation builds a Bridge FMU with as many and runs an FMU "
+            f"instance per vehicle, at most {MAX_FMU_CONTACTS} contact points: set "
+            'coupling.method = "monolithic" or run fewer vehicles', "vehicles")
     budget = estimate(s)
     memory = available_memory() if available is None else available
     if budget.memory_bytes > memory:
@@ -120,6 +140,8 @@ def check(s: Scenario, available: float | None = None) -> Budget:
 
 
 def _value(s: Scenario, key: str) -> str:
+    if key == "vehicles":
+        return f"{len(s.fleet)} vehicles"
     section, name = key.split(".")
     value = getattr(getattr(s, section), name)
     return repr(value) if value is not None else "its default"
@@ -136,4 +158,5 @@ def duration_text(seconds: float) -> str:
     return f"{seconds / 86400:.1f} days"
 
 
-__all__ = ["Budget", "LONG_RUN_S", "available_memory", "check", "duration_text", "estimate"]
+__all__ = ["Budget", "LONG_RUN_S", "MAX_FMU_CONTACTS", "available_memory", "check",
+           "duration_text", "estimate"]
