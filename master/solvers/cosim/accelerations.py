@@ -9,7 +9,9 @@ the master's loop does not branch on which one it is.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dgels as _dgels
+from scipy.linalg.lapack import dgeqrf as _dgeqrf
+from scipy.linalg.lapack import dormqr as _dormqr
+from scipy.linalg.lapack import dtrtrs as _dtrtrs
 
 
 class Acceleration:
@@ -104,27 +106,34 @@ class IQNILS(Acceleration):
         V = np.array([c[0] for c in columns]).T / scale[:, None]
         W = np.array([c[1] for c in columns]).T
         alpha = self._least_squares(V, -r / scale)
-        keep = alpha is not None
-        while not keep:
-            # QR filter: drop the oldest of the nearly dependent columns, as preCICE's
-            # QR1 filter does, rather than let round-off set the step.
-            V, W = V[:, :-1], W[:, :-1]
-            if V.shape[1] == 0:
-                return x + self.initial_relaxation * r
-            alpha = self._least_squares(V, -r / scale)
-            keep = alpha is not None
-        self._rank = V.shape[1]
-        return x_tilde + W @ alpha
+        if alpha is None:
+            return x + self.initial_relaxation * r
+        self._rank = alpha.size
+        return x_tilde + W[:, :alpha.size] @ alpha
 
     def _least_squares(self, V: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-        """``argmin |V alpha - b|`` by QR (LAPACK dgels: at this size the numpy
-        wrappers cost ten times the solve), or None if ``V`` is nearly rank-deficient."""
-        qr, solution, info = _dgels(V, b)
-        n = V.shape[1]
-        diag = np.abs(np.diagonal(qr)[:n])
-        if info != 0 or diag.min() <= self.qr_filter * diag.max():
+        """``argmin |V[:, :k] alpha - b|`` for the most columns ``k`` (newest first) that
+        pass the QR filter, or None if not even the newest does.
+
+        QR filter: the oldest of nearly dependent columns goes, as preCICE's QR1 filter
+        does, rather than let round-off set the step. One Householder QR serves every
+        ``k``: the factors of the leading ``k`` columns are those of ``V[:, :k]``, and the
+        reflectors past ``k`` leave the first ``k`` entries of ``Q^T b`` alone (LAPACK
+        directly: at this size the numpy wrappers cost ten times the solve)."""
+        qr, tau, _, info = _dgeqrf(V)
+        if info != 0:
             return None
-        return solution[:n]
+        diag = np.abs(np.diagonal(qr)).tolist()
+        k = len(diag)
+        while k and min(diag[:k]) <= self.qr_filter * max(diag[:k]):
+            k -= 1
+        if k == 0:
+            return None
+        qtb, _, info = _dormqr("L", "T", qr, tau, b[:, None], max(1, V.shape[1]))
+        if info != 0:
+            return None
+        alpha, info = _dtrtrs(qr[:k, :k], qtb[:k, 0])
+        return alpha if info == 0 else None
 
     def end_step(self) -> None:
         if self.reuse > 0 and self._new:
