@@ -22,6 +22,7 @@ import click
 import numpy as np
 
 from cbv_cosim import api, budget
+from cbv_cosim.bench.profile import profile
 from cbv_cosim.bench.sections import run_bench
 from cbv_cosim.errors import EXIT_INPUT, Interrupted, describe, one_line
 from cbv_cosim.fmu_build.builder import build_fmus, native_limitation
@@ -328,8 +329,13 @@ main.add_command(paper_command)
 
 
 @main.command()
-def bench() -> None:
+@click.option("--profile", "show_profile", is_flag=True,
+              help="Instead: where the time of one PT1 step goes, per solver (cProfile).")
+def bench(show_profile: bool) -> None:
     """Print the performance figures beside their targets."""
+    if show_profile:
+        profile(click.echo)
+        return
     run_bench(click.echo)
 
 
