@@ -1,534 +1,63 @@
 """The scenario: one typed object, built and validated once at the edge (CLI or API).
 
 Sections and keys are those of CONTRACT.md; every default is MODEL.md section 10
-(an empty scenario is the paper's PT1 case with RNMST and 250 springs).
+(an empty scenario is the paper's PT1 case with RNMST and 250 springs). The
+dataclasses are :mod:`cbv_cosim.scenario_types`, the JSON Schema and its messages
+:mod:`cbv_cosim.scenario_schema`; here the rules that tie keys together, the vehicle
+list and traffic files, ``--set`` overrides and reading TOML files. Every name of
+those two modules a caller needs is importable from here.
 """
 
 from __future__ import annotations
 
 import copy
-import json
 import math
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field, fields
-from difflib import get_close_matches
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
-
-import jsonschema
 
 from cbv_cosim.bridge.beams import deck_of
 from cbv_cosim.bridge.continuous import file_beam, read_modes_file
 from cbv_cosim.common.errors import ModelError
-from cbv_cosim.errors import InputError
+from cbv_cosim.scenario_schema import (
+    _FIELD_OF_KEY,
+    _KEY_OF_FIELD,
+    _SECTION_SCHEMAS,
+    _SECTIONS,
+    _VEHICLE_KEYS,
+    COUPLING_METHODS,
+    DIRECTIONS,
+    HALF_CAR_SCHEMA,
+    MAX_STEPS,
+    POSITION_KEYS,
+    QUARTER_CAR_KEYS,
+    ROAD_CLASSES,
+    ROAD_TYPES,
+    SCHEMA,
+    VEHICLE_SCHEMA,
+    ScenarioError,
+    _coerce,
+    _fmt,
+    _validate_schema,
+    did_you_mean,
+    key_of_path,
+)
+from cbv_cosim.scenario_types import (
+    VEHICLE_TYPES,
+    BridgeConfig,
+    CouplingConfig,
+    HalfCarConfig,
+    RoadConfig,
+    Scenario,
+    SimulationConfig,
+    TireConfig,
+    VehicleConfig,
+    VehicleSpec,
+)
 from cbv_cosim.traffic import TrafficError, read_traffic
-from cbv_cosim.vehicle_tire.contact import TIRE_MODELS
-
-
-@dataclass(frozen=True)
-class VehicleConfig:
-    m_v: float = 4.8e4
-    m_t: float = 1.2e4
-    k_s: float = 9.14e7
-    c_s: float = 5.24e5
-    speed: float = 5.0
-    x_start: float = 0.0
-    initial_state: str = "static"
-    g: float = 9.81
-    direction: str = "left-to-right"  # or "right-to-left" (MODEL.md section 12)
-
-    @property
-    def sign(self) -> int:
-        """``d``: +1 left to right, -1 right to left."""
-        return 1 if self.direction == "left-to-right" else -1
-
-    @property
-    def velocity(self) -> float:
-        """``V = d v``, the contact centre's signed velocity."""
-        return self.sign * self.speed
-
-
-@dataclass(frozen=True)
-class TireConfig:
-    model: str = "RNMST"
-    n_springs: int = 250
-    k_t: float = 1.08e9
-    c_t: float = 2.9e3
-    footprint_length: float = 0.25
-    radius: float = 0.2
-    exponent: float = 1.0
-
-
-@dataclass(frozen=True)
-class BridgeConfig:
-    length: float = 25.0
-    E: float = 27.5e9
-    I: float = 0.12
-    A: float = 2.0
-    rho: float = 2400.0
-    modes: int = 5
-    damping_ratio: float = 0.02
-    sensor_x: float | None = None  # None: midspan (of span sensor_span)
-    # Continuous decks and other modes (MODEL.md section 13). None: one span of
-    # `length`, E I and rho A everywhere, damping_ratio for every mode.
-    spans: tuple[float, ...] | None = None  # `length` is then their sum
-    segments: tuple[tuple[float, float, float], ...] | None = None  # (x_end, EI, mu)
-    modes_file: str | None = None
-    mode_shapes: str = "auto"  # "auto": exact sines for one uniform span; "fe": FE always
-    damping_ratios: tuple[float, ...] | None = None  # one per mode
-    rayleigh: tuple[float, float] | None = None  # (alpha, beta): C = alpha M + beta K
-    sensor_span: int = 1
-
-    @property
-    def span_lengths(self) -> tuple[float, ...]:
-        return self.spans if self.spans is not None else (self.length,)
-
-    @property
-    def supports(self) -> tuple[float, ...]:
-        """The supports' positions, 0 to the deck length."""
-        out = [0.0]
-        for s in self.span_lengths:
-            out.append(out[-1] + s)
-        return tuple(out)
-
-    @property
-    def sensor(self) -> float:
-        if self.sensor_x is not None:
-            return self.sensor_x
-        if self.spans is None or len(self.spans) == 1:
-            return 0.5 * self.length
-        a, b = self.supports[self.sensor_span - 1:self.sensor_span + 1]
-        return 0.5 * (a + b)
-
-    @property
-    def is_exact_sine(self) -> bool:
-        """One uniform span with its exact sine modes (MODEL.md section 2)."""
-        return (len(self.span_lengths) == 1 and self.segments is None
-                and self.modes_file is None and self.mode_shapes == "auto")
-
-    # The Bridge FMU's String parameters (FMI 2.0 has no arrays): numbers as the
-    # shortest text that reads back to the same double.
-    @property
-    def fmu_spans(self) -> str:
-        return "" if self.spans is None else " ".join(repr(s) for s in self.spans)
-
-    @property
-    def fmu_segments(self) -> str:
-        return "" if self.segments is None else "; ".join(
-            " ".join(repr(v) for v in segment) for segment in self.segments)
-
-    @property
-    def fmu_modes_file(self) -> str:
-        return "" if self.modes_file is None else str(Path(self.modes_file).resolve())
-
-    @property
-    def fmu_damping_ratios(self) -> str:
-        return "" if self.damping_ratios is None else " ".join(map(repr, self.damping_ratios))
-
-    @property
-    def fmu_rayleigh(self) -> str:
-        return "" if self.rayleigh is None else " ".join(map(repr, self.rayleigh))
-
-
-@dataclass(frozen=True)
-class RoadConfig:
-    type: str = "iso8608"
-    road_class: str = "A"  # TOML key "class"
-    seed: int = 0
-    n_min: float = 0.01
-    n_max: float = 20.0
-    n_harmonics: int | None = None  # None: the paper's L / (2 dx)
-    dx: float = 1e-3
-    n_c: float = 0.011
-    file: str | None = None
-
-
-@dataclass(frozen=True)
-class SimulationConfig:
-    dt: float = 1e-3
-    stop_time: float | None = None  # None: (L - x_start) / v
-    patch: str = "linear"  # monolithic only: "linear" (as the FMUs) or "exact"
-
-
-@dataclass(frozen=True)
-class CouplingConfig:
-    method: str = "implicit"
-    scheme: str = "gauss-seidel"
-    # Which FMU a Gauss-Seidel step advances first. Bridge first iterates on the contact
-    # load and needs fewer iterations on rough roads (3.2 vs 3.6 per step on PT1).
-    order: str = "bridge-first"
-    acceleration: str = "iqn-ils"
-    tolerance: float = 1e-10
-    max_iterations: int = 50
-    accept_unconverged: bool = False
-
-
-@dataclass(frozen=True)
-class HalfCarConfig:
-    """A half car's body and axles (MODEL.md section 14); defaults: the paper's quarter
-    car split over two axles 4 m apart, dynamic index 0.8."""
-
-    m_b: float = 4.8e4
-    I_b: float = 1.536e5
-    a_1: float = 2.0
-    a_2: float = 2.0
-    k_s1: float = 4.57e7
-    c_s1: float = 2.62e5
-    m_t1: float = 6.0e3
-    k_s2: float = 4.57e7
-    c_s2: float = 2.62e5
-    m_t2: float = 6.0e3
-
-    @property
-    def wheelbase(self) -> float:
-        return self.a_1 + self.a_2
-
-
-VEHICLE_TYPES = ("quarter_car", "half_car")  # the built-in kinds of vehicle
-
-
-@dataclass(frozen=True)
-class VehicleSpec:
-    """One vehicle of the traffic (MODEL.md section 12): its quarter car, its tire and
-    the road of its lane (None: the scenario's ``[road]``)."""
-
-    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
-    tire: TireConfig = field(default_factory=TireConfig)
-    road: RoadConfig | None = None
-    half_car: HalfCarConfig | None = None  # a half car (its tire is the front axle's)
-    tire2: TireConfig | None = None  # a half car's rear tire
-
-    @property
-    def kind(self) -> str:
-        return "quarter_car" if self.half_car is None else "half_car"
-
-    @property
-    def wheelbase(self) -> float:
-        """How far the last contact point is behind the first (0: one contact point)."""
-        return 0.0 if self.half_car is None else self.half_car.wheelbase
-
-    @property
-    def tires(self) -> tuple[TireConfig, ...]:
-        """The tire of each contact point, front first."""
-        if self.half_car is None:
-            return (self.tire,)
-        return (self.tire, self.tire if self.tire2 is None else self.tire2)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
-    tire: TireConfig = field(default_factory=TireConfig)
-    bridge: BridgeConfig = field(default_factory=BridgeConfig)
-    road: RoadConfig = field(default_factory=RoadConfig)
-    simulation: SimulationConfig = field(default_factory=SimulationConfig)
-    coupling: CouplingConfig = field(default_factory=CouplingConfig)
-    # [[vehicles]] (and the rows of a traffic file), resolved; empty: the one vehicle
-    # of [vehicle] and [tire], which are otherwise the defaults of every listed vehicle.
-    vehicles: tuple[VehicleSpec, ...] = ()
-
-    @property
-    def fleet(self) -> tuple[VehicleSpec, ...]:
-        """Every vehicle of the run, in order (vehicle j is ``fleet[j - 1]``)."""
-        return self.vehicles or (VehicleSpec(self.vehicle, self.tire),)
-
-    @property
-    def contact_points(self) -> int:
-        """How many tire contact points the vehicles put on the bridge (its K)."""
-        return sum(len(spec.tires) for spec in self.fleet)
-
-    def road_of(self, spec: VehicleSpec) -> RoadConfig:
-        """The road of a vehicle's lane."""
-        return self.road if spec.road is None else spec.road
-
-    @property
-    def stop_time(self) -> float:
-        s = self.simulation.stop_time
-        if s is None:
-            # Until the last contact centre is over the support it leaves by.
-            L = self.bridge.length
-            return max(((L if s.vehicle.sign > 0 else 0.0) - s.vehicle.x_start
-                        + s.vehicle.sign * s.wheelbase) / s.vehicle.velocity
-                       for s in self.fleet)
-        return s
-
-    @property
-    def n_steps(self) -> int:
-        return int(round(self.stop_time / self.simulation.dt))
-
-
-# ---------------------------------------------------------------------------
-# Reading, validating and writing scenarios. The JSON Schema below is the one
-# place where keys, types and ranges are stated; everything past the edge
-# receives a typed, checked Scenario.
-
-
-class ScenarioError(InputError):
-    """A scenario the project cannot accept; the message is one line naming the key."""
-
-
-_SECTIONS: dict[str, type] = {
-    "vehicle": VehicleConfig,
-    "tire": TireConfig,
-    "bridge": BridgeConfig,
-    "road": RoadConfig,
-    "simulation": SimulationConfig,
-    "coupling": CouplingConfig,
-}
-
-# TOML keys that are not valid Python field names.
-_FIELD_OF_KEY = {("road", "class"): "road_class"}
-_KEY_OF_FIELD = {(s, f): k for (s, k), f in _FIELD_OF_KEY.items()}
-
-# Scenario vocabularies; the generators and solvers dispatch on these names.
-ROAD_TYPES = ("iso8608", "filtered_noise", "file", "flat")
-ROAD_CLASSES = tuple("ABCDEFGH")
-COUPLING_METHODS = ("implicit", "explicit", "monolithic")
-MAX_STEPS = 1e12  # a step count beyond any machine's time; the run budget checks the rest
-
-
-def _number(*, nullable: bool = False, **bounds: float) -> dict:
-    return {"type": ["number", "null"] if nullable else "number", **bounds}
-
-
-def _integer(minimum: int, *, nullable: bool = False) -> dict:
-    return {"type": ["integer", "null"] if nullable else "integer", "minimum": minimum}
-
-
-def _choice(*values: str) -> dict:
-    return {"type": "string", "enum": list(values)}
-
-
-_POSITIVE = _number(exclusiveMinimum=0)
-_NON_NEGATIVE = _number(minimum=0)
-
-DIRECTIONS = ("left-to-right", "right-to-left")
-
-_SECTION_SCHEMAS: dict[str, dict[str, dict]] = {
-    "vehicle": {
-        "m_v": _POSITIVE, "m_t": _POSITIVE, "k_s": _POSITIVE, "c_s": _NON_NEGATIVE,
-        "speed": _POSITIVE, "x_start": _number(),
-        "initial_state": _choice("static", "unloaded"), "g": _POSITIVE,
-        "direction": _choice(*DIRECTIONS),
-    },
-    "tire": {
-        "model": _choice(*TIRE_MODELS), "n_springs": _integer(1),
-        "k_t": _POSITIVE, "c_t": _NON_NEGATIVE, "footprint_length": _POSITIVE,
-        "radius": _POSITIVE, "exponent": {"type": "number", "enum": [1, 1.5]},
-    },
-    "bridge": {
-        "length": _POSITIVE, "E": _POSITIVE, "I": _POSITIVE, "A": _POSITIVE,
-        "rho": _POSITIVE, "modes": _integer(1),
-        "damping_ratio": _number(minimum=0, exclusiveMaximum=1),
-        "sensor_x": _number(nullable=True),  # range against bridge.length: _check_consistency
-        "spans": {"type": "array", "items": _POSITIVE, "minItems": 1},
-        "segments": {"type": "array", "minItems": 1, "items": {
-            "type": "array", "items": _POSITIVE, "minItems": 3, "maxItems": 3}},
-        "modes_file": {"type": ["string", "null"]},
-        "mode_shapes": _choice("auto", "fe"),
-        "damping_ratios": {"type": "array", "minItems": 1,
-                           "items": _number(minimum=0, exclusiveMaximum=1)},
-        "rayleigh": {"type": "array", "items": _NON_NEGATIVE, "minItems": 2, "maxItems": 2},
-        "sensor_span": _integer(1),  # against the number of spans: _check_bridge
-    },
-    "road": {
-        "type": _choice(*ROAD_TYPES), "class": _choice(*ROAD_CLASSES),
-        "seed": _integer(0), "n_min": _POSITIVE, "n_max": _POSITIVE,
-        "n_harmonics": _integer(1, nullable=True), "dx": _POSITIVE, "n_c": _POSITIVE,
-        "file": {"type": ["string", "null"]},
-    },
-    "simulation": {
-        "dt": _POSITIVE, "stop_time": _number(nullable=True, exclusiveMinimum=0),
-        "patch": _choice("linear", "exact"),
-    },
-    "coupling": {
-        "method": _choice(*COUPLING_METHODS), "scheme": _choice("gauss-seidel", "jacobi"),
-        "order": _choice("vehicle-first", "bridge-first"),
-        "acceleration": _choice("iqn-ils", "aitken", "none"), "tolerance": _POSITIVE,
-        "max_iterations": _integer(1), "accept_unconverged": {"type": "boolean"},
-    },
-}
-
-# Keys read when the scenario is read and then resolved away: entry_time becomes
-# x_start (MODEL.md section 12), so a written scenario holds positions only.
-_POSITION_KEYS = {"entry_time": _number(nullable=True)}
-POSITION_KEYS = ("x_start", "entry_time", "direction")  # each vehicle's own, never inherited
-
-
-def _table(keys: Mapping[str, dict]) -> dict:
-    return {"type": "object", "additionalProperties": False, "properties": dict(keys)}
-
-
-_VEHICLE_KEYS = {**_SECTION_SCHEMAS["vehicle"], **_POSITION_KEYS}
-QUARTER_CAR_KEYS = ("m_v", "m_t", "k_s", "c_s")  # a quarter car's own (not a half car's)
-HALF_CAR_SCHEMA = {
-    "m_b": _POSITIVE, "I_b": _POSITIVE, "a_1": _POSITIVE, "a_2": _POSITIVE,
-    "k_s1": _POSITIVE, "c_s1": _NON_NEGATIVE, "m_t1": _POSITIVE,
-    "k_s2": _POSITIVE, "c_s2": _NON_NEGATIVE, "m_t2": _POSITIVE,
-}
-# A named type: vehicle and tire keys, no position.
-_TYPE_SCHEMA = _table({
-    **{k: v for k, v in _SECTION_SCHEMAS["vehicle"].items() if k not in POSITION_KEYS},
-    **HALF_CAR_SCHEMA, "type": _choice(*VEHICLE_TYPES),
-    "tire": _table(_SECTION_SCHEMAS["tire"]), "tire2": _table(_SECTION_SCHEMAS["tire"]),
-})
-# One [[vehicles]] table: the vehicle's keys, its type, its tire and its lane's road.
-VEHICLE_SCHEMA = _table({
-    **_VEHICLE_KEYS, **HALF_CAR_SCHEMA, "type": {"type": "string"},
-    "tire": _table(_SECTION_SCHEMAS["tire"]), "tire2": _table(_SECTION_SCHEMAS["tire"]),
-    "road": _table(_SECTION_SCHEMAS["road"]),
-})
-
-SCHEMA: dict = {
-    "$schema": "https://json-schema.org/draft/2020-12/schema",
-    "title": "cbv_cosim scenario",
-    "type": "object",
-    "additionalProperties": False,
-    "properties": {
-        **{section: _table(keys) for section, keys in _SECTION_SCHEMAS.items()},
-        "vehicle": _table(_VEHICLE_KEYS),
-        "vehicles": {"type": "array", "items": VEHICLE_SCHEMA},
-        "vehicle_types": {"type": "object", "additionalProperties": _TYPE_SCHEMA},
-        "traffic": _table({"file": {"type": ["string", "null"]}}),
-    },
-}
-
-
-def key_of_path(path: Iterable[Any]) -> str:
-    """``vehicles[3].tire.model`` from the path ``["vehicles", 2, "tire", "model"]``:
-    vehicles are numbered from 1, as their result columns (``v3.u_v``)."""
-    out = ""
-    for part in path:
-        if isinstance(part, int):
-            out += f"[{part + 1}]"
-        else:
-            out += f".{part}" if out else str(part)
-    return out
-
-
-def _fmt(value: Any) -> str:
-    """A value as the user would write it in TOML."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, dict):
-        return "a table"
-    if isinstance(value, list):
-        return "[" + ", ".join(_fmt(v) for v in value) + "]"
-    return repr(value)
-
-
-def _choices(values: Iterable[Any]) -> str:
-    words = [v if isinstance(v, str) else _fmt(v) for v in values]
-    return ", ".join(words[:-1]) + " or " + words[-1] if len(words) > 1 else words[0]
-
-
-_TYPE_WORDS = {
-    "number": "a number", "integer": "an integer", "string": "a string",
-    "boolean": "true or false", "object": "a table",
-}
-
-
-def did_you_mean(word: str, known: Iterable[str], prefix: str = "") -> str:
-    """``"; did you mean 'x'?"`` with the known name nearest to ``word``, or nothing."""
-    near = get_close_matches(word, list(known), n=1)
-    return f"; did you mean {prefix + near[0]!r}?" if near else ""
-
-
-def _unknown_key_message(path: list, instance: dict, known: Iterable[str],
-                         prefix: str = "") -> ScenarioError:
-    known = list(known)
-    extra = sorted(set(instance) - set(known))[0]
-    hint = did_you_mean(extra, known)
-    if not path and not prefix:
-        return ScenarioError(
-            f"[{extra}] is not a scenario section (sections: {', '.join(known)}){hint}", extra
-        )
-    where = prefix + key_of_path(path)
-    key = f"{where}.{extra}"
-    return ScenarioError(
-        f"{key} is not a scenario key ([{where}] has: {', '.join(known)}){hint}", key
-    )
-
-
-def _schema_error(error, prefix: str = "") -> ScenarioError:
-    """One line naming the key, from a jsonschema ValidationError (``prefix``: where
-    the validated table sits, e.g. ``"vehicles[2]."``)."""
-    path = list(error.absolute_path)
-    key = prefix + key_of_path(path)
-    kind, bound, value = error.validator, error.validator_value, error.instance
-    if kind == "additionalProperties":
-        properties = error.schema.get("properties")
-        if properties is None:  # a table of named tables: any name goes
-            return ScenarioError(f"{key}: {error.message}", key)  # pragma: no cover
-        return _unknown_key_message(path, value, properties, prefix)
-    if kind == "type":
-        expected = bound[0] if isinstance(bound, list) else bound
-        if expected == "object":
-            what = (f"[{key}]" if key else "the scenario") if len(path) <= 1 and not prefix \
-                else key
-            return ScenarioError(f"{what} must be a table of keys, got {_fmt(value)}", key)
-        if expected == "array":
-            return ScenarioError(f"{key} must be a list of tables ([[{key}]]), got "
-                                 f"{_fmt(value)}", key)
-        return ScenarioError(f"{key} = {_fmt(value)} must be {_TYPE_WORDS[expected]}", key)
-    if kind == "enum":
-        return ScenarioError(f"{key} = {_fmt(value)} must be {_choices(bound)}", key)
-    relation = {
-        "exclusiveMinimum": ">", "minimum": ">=", "exclusiveMaximum": "<", "maximum": "<=",
-    }.get(kind)
-    if relation:
-        return ScenarioError(f"{key} = {_fmt(value)} must be {relation} {_fmt(bound)}", key)
-    return ScenarioError(f"{key or 'scenario'}: {error.message}", key)  # pragma: no cover
-
-
-def _check_finite(data: Any, path: tuple = (), prefix: str = "") -> None:
-    """JSON Schema bounds do not reject nan (every comparison is false), TOML allows it."""
-    items = data.items() if isinstance(data, Mapping) else \
-        enumerate(data) if isinstance(data, list) else ()
-    for name, value in items:
-        if isinstance(value, float) and not math.isfinite(value):
-            key = prefix + key_of_path((*path, name))
-            raise ScenarioError(f"{key} = {_fmt(value)} must be a finite number", key)
-        if isinstance(value, Mapping | list):
-            _check_finite(value, (*path, name), prefix)
-
-
-def _validator(schema: dict = SCHEMA):
-    return jsonschema.Draft202012Validator(schema)
-
-
-def _validate_schema(data: Mapping, schema: dict = SCHEMA, prefix: str = "") -> None:
-    _check_finite(data, (), prefix)
-    errors = sorted(_validator(schema).iter_errors(data),
-                    key=lambda e: list(map(str, e.path)))
-    if not errors:
-        return
-    first = _schema_error(errors[0], prefix)
-    others = sorted({_schema_error(e, prefix).key or "scenario" for e in errors[1:]}
-                    - {first.key})
-    if others:
-        first = ScenarioError(f"{first} (also check: {', '.join(others)})", first.key)
-    raise first
-
-
-def _coerce(section: str, key: str, value: Any) -> Any:
-    """An int where a float is wanted becomes a float (and 250.0 springs become 250)."""
-    if value is None:
-        return None
-    kind = _SECTION_SCHEMAS[section][key].get("type")
-    kinds = kind if isinstance(kind, list) else [kind]
-    if "number" in kinds:
-        return float(value)
-    if "integer" in kinds:
-        return int(value)
-    if "array" in kinds:  # lists of numbers (bridge.spans, .segments): tuples of floats
-        return tuple(tuple(map(float, v)) if isinstance(v, list) else float(v)
-                     for v in value)
-    return value
 
 
 def _check_vehicle(spec: VehicleSpec, road: RoadConfig, b: BridgeConfig, has_stop: bool,
@@ -1005,3 +534,15 @@ def load_scenario(path: str | Path | None = None, overrides: Iterable[str] = ())
             raise ScenarioError(f"{key}.file = {_fmt(road.file)} not found{origin}",
                                 f"{key}.file")
     return scenario
+
+
+__all__ = [
+    "COUPLING_METHODS", "DIRECTIONS", "HALF_CAR_SCHEMA", "MAX_STEPS", "POSITION_KEYS",
+    "QUARTER_CAR_KEYS", "ROAD_CLASSES", "ROAD_TYPES", "SCHEMA", "VEHICLE_SCHEMA",
+    "VEHICLE_TYPES", "BridgeConfig", "CouplingConfig", "HalfCarConfig", "RoadConfig",
+    "Scenario", "ScenarioError", "SimulationConfig", "TireConfig", "VehicleConfig",
+    "VehicleSpec", "_SECTIONS", "_SECTION_SCHEMAS", "_fmt", "apply_overrides",
+    "did_you_mean", "expand_traffic", "get_key", "key_of_path", "load_scenario",
+    "parse_override", "resolve_file", "scenario_from_dict", "scenario_to_dict", "split_key",
+    "validate",
+]
