@@ -11,16 +11,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..common.errors import ModelError
 from ..common.fmi_slave import CosimSlave, DefaultExperiment
 from ..vehicle_tire.contact import make_contact
-from ..vehicle_tire.road import RoadProfile, read_road_csv
-from ..vehicle_tire.vehicle import BridgeKinematics, Footprint
+from ..vehicle_tire.road import road_of
+from ..vehicle_tire.vehicle import BridgeKinematics, Footprint, direction_sign
 from .half_car import HalfCar
 from .vehicle import HalfCarTire
 
 AXLES = (1, 2)
-DIRECTIONS = {"left-to-right": 1, "right-to-left": -1}
 
 # Start values: HalfCar's defaults (the paper's quarter car split over two axles) and
 # the paper's tire (MODEL.md section 10) on each axle.
@@ -108,17 +106,10 @@ class HalfCarSlave(CosimSlave):
             t = {k: p[f"tire[{i}].{k}"] for k in _TIRE_KEYS}
             contacts.append(make_contact(t["model"], t["k_t"], t["c_t"], t["n_springs"],
                                          t["footprint_length"], t["exponent"], t["radius"]))
-        road = None
-        if resources and "road_x" in resources:
-            road = RoadProfile(resources["road_x"], resources["road_z"], resources["road_name"])
-        elif p["road_file"]:
-            road = read_road_csv(p["road_file"])
-        if p["direction"] not in DIRECTIONS:
-            raise ModelError(f"direction = {p['direction']!r} must be "
-                             f"{' or '.join(DIRECTIONS)}")
+        road = road_of(resources, p["road_file"])
         footprints = tuple(Footprint(c, road, p["bridge_length"]) for c in contacts)
         self.vehicle = HalfCarTire(car, footprints, p["speed"], p["x_start"],
-                                   DIRECTIONS[p["direction"]])
+                                   direction_sign(p["direction"]))
         self._initial_state = p["initial_state"]
         self._reach = tuple(0.5 * c.footprint_length for c in contacts)
         if road is None:
@@ -128,7 +119,7 @@ class HalfCarSlave(CosimSlave):
             x0 = self.vehicle.x_contact(i, 0.0)
             x1 = self.vehicle.x_contact(i, max(duration, 0.0))
             road.require_covers(min(x0, x1) - reach, max(x0, x1) + reach)
-        return {"road_x": road.x, "road_z": road.z, "road_name": road.name}
+        return road.as_resources()
 
     def _outputs(self) -> dict[str, Any]:
         vt = self.vehicle
@@ -162,15 +153,9 @@ class HalfCarSlave(CosimSlave):
         vt = self.vehicle
         road = vt.footprints[0].road
         if road is not None:
-            # Past the stop time checked at initialization the road may end.
             for i, reach in enumerate(self._reach):
-                x = vt.x_contact(i, vt.t + dt)
-                slack = 1e-9 * max(1.0, abs(x))  # rounding of t, not a shorter road
-                if x + reach > road.end + slack or x - reach < road.start - slack:
-                    raise ModelError(
-                        f"{road.name}: covers x = [{road.start:g}, {road.end:g}] m but "
-                        f"footprint {i + 1} reaches [{x - reach:g}, {x + reach:g}] m at "
-                        f"t = {t + dt:.9g} s")
+                road.require_under(vt.x_contact(i, vt.t + dt), reach, t + dt,
+                                   f"footprint {i + 1}")
         vt.step(dt, self._kinematics(inputs))
         return self._outputs()
 

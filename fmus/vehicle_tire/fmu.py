@@ -9,12 +9,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..common.errors import ModelError
 from ..common.fmi_slave import CosimSlave, DefaultExperiment
 from .contact import make_contact
 from .quarter_car import QuarterCar
-from .road import RoadProfile, read_road_csv
-from .vehicle import BridgeKinematics, Footprint, VehicleTire
+from .road import road_of
+from .vehicle import BridgeKinematics, Footprint, VehicleTire, direction_sign
 
 # Start values: MODEL.md section 10 (the paper's PT1 vehicle, RNMST, 250 springs).
 PARAMETERS = (
@@ -37,7 +36,6 @@ PARAMETERS = (
     ("bridge_length", 25.0, "m", "the bridge spans x in [0, bridge_length]: springs there load it"),
     ("direction", "left-to-right", "", "left-to-right (+x) or right-to-left (-x)"),
 )
-DIRECTIONS = {"left-to-right": 1, "right-to-left": -1}
 INPUTS = (
     ("contact.w", 0.0, "m", "bridge deflection at the contact centre"),
     ("contact.slope", 0.0, "", "bridge slope dw/dx at the contact centre"),
@@ -85,16 +83,9 @@ class VehicleTireSlave(CosimSlave):
             p["tire_model"], p["k_t"], p["c_t"], p["n_springs"], p["footprint_length"],
             p["spring_exponent"], p["tire_radius"],
         )
-        road = None
-        if resources and "road_x" in resources:
-            road = RoadProfile(resources["road_x"], resources["road_z"], resources["road_name"])
-        elif p["road_file"]:
-            road = read_road_csv(p["road_file"])
-        if p["direction"] not in DIRECTIONS:
-            raise ModelError(f"direction = {p['direction']!r} must be "
-                             f"{' or '.join(DIRECTIONS)}")
+        road = road_of(resources, p["road_file"])
         self.vehicle = VehicleTire(car, Footprint(contact, road, p["bridge_length"]),
-                                   p["speed"], p["x_start"], DIRECTIONS[p["direction"]])
+                                   p["speed"], p["x_start"], direction_sign(p["direction"]))
         self._initial_state = p["initial_state"]
         self._reach = 0.5 * contact.footprint_length  # 0 for NSST
         if road is None:
@@ -105,7 +96,7 @@ class VehicleTireSlave(CosimSlave):
         x0 = p["x_start"]
         x1 = x0 + self.vehicle.velocity * max(duration, 0.0)
         road.require_covers(min(x0, x1) - self._reach, max(x0, x1) + self._reach)
-        return {"road_x": road.x, "road_z": road.z, "road_name": road.name}
+        return road.as_resources()
 
     def _outputs(self) -> dict[str, Any]:
         vt = self.vehicle
@@ -132,15 +123,7 @@ class VehicleTireSlave(CosimSlave):
         vt = self.vehicle
         road = vt.footprint.road
         if road is not None:
-            # Past the stop time checked at initialization the road may end.
-            x = vt.x_start + vt.velocity * (vt.t + dt)
-            slack = 1e-9 * max(1.0, abs(x))  # rounding of t, not a shorter road
-            if x + self._reach > road.end + slack or x - self._reach < road.start - slack:
-                raise ModelError(
-                    f"{road.name}: covers x = [{road.start:g}, {road.end:g}] m but the "
-                    f"footprint reaches [{x - self._reach:g}, {x + self._reach:g}] m "
-                    f"at t = {t + dt:.9g} s"
-                )
+            road.require_under(vt.x_start + vt.velocity * (vt.t + dt), self._reach, t + dt)
         vt.step(dt, self._kinematics(inputs))
         return self._outputs()
 

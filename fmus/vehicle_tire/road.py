@@ -81,6 +81,28 @@ class RoadProfile:
         return self.z[j] + s * (xs - self.x[j]), s
 
 
+    def require_under(self, x: float, reach: float, t: float, what: str = "footprint") -> None:
+        """Raise if the footprint of half-length ``reach`` at ``x`` (time ``t``) leaves the
+        profile: past the stop time checked at initialization the road may end."""
+        slack = 1e-9 * max(1.0, abs(x))  # rounding of t, not a shorter road
+        if x + reach > self.end + slack or x - reach < self.start - slack:
+            raise ModelError(
+                f"{self.name}: covers x = [{self.start:g}, {self.end:g}] m but the {what} "
+                f"reaches [{x - reach:g}, {x + reach:g}] m at t = {t:.9g} s")
+
+    def as_resources(self) -> dict:
+        """The profile as data kept with an FMU state (:func:`road_of`)."""
+        return {"road_x": self.x, "road_z": self.z, "road_name": self.name}
+
+
+def road_of(resources: dict | None, road_file: str) -> RoadProfile | None:
+    """An FMU's road: the profile kept with a restored state, else ``road_file``'s (None:
+    a flat road)."""
+    if resources and "road_x" in resources:
+        return RoadProfile(resources["road_x"], resources["road_z"], resources["road_name"])
+    return read_road_csv(road_file) if road_file else None
+
+
 def read_road_csv(path: str | Path) -> RoadProfile:
     """Read a CSV road file with header ``x,z`` (metres)."""
     path = Path(path)

@@ -19,6 +19,15 @@ from .quarter_car import QuarterCar
 from .road import RoadProfile
 from .wheel import WheelSolver
 
+DIRECTIONS = {"left-to-right": 1, "right-to-left": -1}  # MODEL.md section 12
+
+
+def direction_sign(direction: str) -> int:
+    """``d`` of a direction of travel (+1 left to right, -1 right to left)."""
+    if direction not in DIRECTIONS:
+        raise ModelError(f"direction = {direction!r} must be {' or '.join(DIRECTIONS)}")
+    return DIRECTIONS[direction]
+
 
 @dataclass(slots=True)
 class BridgeKinematics:

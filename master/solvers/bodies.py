@@ -20,6 +20,7 @@ from cbv_cosim.vehicle_tire.vehicle import (
     Footprint,
     VehicleOutputs,
     VehicleTire,
+    direction_sign,
 )
 
 _TIRE = ("model", "n_springs", "k_t", "c_t", "footprint_length", "radius", "exponent")
@@ -92,7 +93,7 @@ def build_bodies(system: System, roads) -> list[Body]:
     vehicles = [i for i in system if not i.model.startswith("Bridge")]
     for j, (instance, road) in enumerate(zip(vehicles, roads, strict=True)):
         v = instance.parameters
-        sign = -1 if v["direction"] == "right-to-left" else 1
+        sign = direction_sign(v["direction"])
         if instance.model == HALF_CAR_MODEL:
             car = HalfCar(**{k: v[k] for k in _HALF_CAR})
             footprints = [Footprint(make_contact(*_tire(v, f"tire[{k}].")), road,
