@@ -13,6 +13,7 @@ K_T = 1.08e9
 C_T = 2.9e3
 LC = 0.25
 LO = 0.2
+EPS = np.finfo(float).eps
 WEIGHT = (4.8e4 + 1.2e4) * 9.81
 
 MODELS = [("NSST", 1), ("NMST", 25), ("RNMST", 25)]
@@ -184,3 +185,43 @@ def test_rnmst_needs_footprint_shorter_than_diameter():
         RNMST(K_T, C_T, 10, 0.5, 1.0, 0.2)
     with pytest.raises(ModelError):
         make_contact("radial", K_T, C_T, 10, 0.25)
+
+
+@pytest.mark.parametrize("model,n", MODELS)
+@pytest.mark.parametrize("exponent", EXPONENTS)
+@pytest.mark.parametrize("where", ["on", "off", "straddling"])
+def test_patch_forces_equal_evaluate(model, n, exponent, where):
+    """The linear patch as data (what the monolithic Newton iterates on) gives each
+    spring's Fz_i, kz and cz of evaluate() on the same heights, to rounding, whether
+    the footprint is on the bridge, off it or straddling a support; with springs
+    pushing, let go by their dampers and lifted off."""
+    c = contact(model, n, exponent)
+    rng = np.random.default_rng(7)
+    r = 1e-3 * rng.standard_normal(n)
+    r_rate = 5e-3 * rng.standard_normal(n)
+    a, a_rate, b, b_rate = -2e-3, 3e-3, 1e-3, -4e-2
+    mask = {"on": np.ones(n), "off": np.zeros(n),
+            "straddling": (np.arange(n) >= n // 2).astype(float)}[where]
+    on = {"on": 1.0, "off": 0.0}.get(where, mask)
+    h = r + mask * (a + b * c.xi)
+    h_rate = r_rate + mask * (a_rate + b_rate * c.xi)
+    road = c.patch_road(r, r_rate)
+    out = np.empty((3, n))
+    seen = set()
+    for u_t in np.linspace(h.min() - 2e-3, h.max() + 1e-4, 9):
+        for v_t in (-0.5, 0.0, 0.4):
+            ref = c.evaluate(u_t, v_t, h, h_rate)
+            if c.patch_forces(road, on, mask * c.xi, u_t, v_t, a, a_rate, b, b_rate, out):
+                out[1:] = out[1] * c.kn, out[1] * c.cn  # the linear law's pushing springs
+            # Both cancel k_t/n times heights (and the radius): rounding of that size.
+            scale = c.kn * (abs(u_t) + np.abs(h).max() + c.lo) + c.cn * (abs(v_t) + 1.0)
+            np.testing.assert_allclose(out[0], ref.Fz_i, rtol=0, atol=16 * EPS * scale)
+            np.testing.assert_allclose(out[1], ref.kz, rtol=1e-12, atol=1e-6 * c.kn)
+            np.testing.assert_array_equal(out[2], ref.cz)
+            seen.add((ref.n_active > 0, ref.n_active < n))
+            if n == 1:
+                single = c.patch_force(road, float(mask[0]), u_t, v_t, a, a_rate)
+                np.testing.assert_allclose(single, (out[0, 0], out[1, 0], out[2, 0]),
+                                           rtol=1e-13, atol=1e-12 * scale)
+    assert (True, True) in seen or n == 1  # some springs pushing, some not
+    assert any(pushing for pushing, _ in seen)

@@ -222,8 +222,13 @@ def test_exact_patch_is_the_linear_patch_for_nsst():
     road = harmonic_road()
     lin = solve_monolithic(scenario(stop_time=0.3), road)
     exact = solve_monolithic(scenario(stop_time=0.3, patch="exact"), road)
+    # The same equations, assembled two ways (the linear patch by its rank-2 form):
+    # equal to rounding, within the Newton tolerance (1e-13 m, times a0 = 4e6 in the
+    # accelerations).
     for name, col in lin.columns.items():
-        np.testing.assert_array_equal(exact[name], col, err_msg=name)
+        np.testing.assert_allclose(exact[name], col, rtol=0, atol=1e-10 * np.abs(col).max(),
+                                   err_msg=name)
+    np.testing.assert_array_equal(exact["newton_iterations"], lin["newton_iterations"])
 
 
 def test_linear_patch_close_to_exact_patch():

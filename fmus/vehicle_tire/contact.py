@@ -67,6 +67,18 @@ class RoadUnderSprings:
     g: np.ndarray | None = None
 
 
+@dataclass(frozen=True, slots=True)
+class PatchRoad:
+    """What the roughness fixes of the spring law on a linear patch
+    (:meth:`ContactModel.patch_road`): ``touch = r - lo (1 - cos)`` (the wheel height
+    at which a spring touches the undeformed bridge), the rate ``r'`` and, for the
+    linear law, ``g = (k_t touch + c_t r')/n``."""
+
+    touch: np.ndarray
+    rate: np.ndarray
+    g: np.ndarray | None = None
+
+
 def spring_offsets(n: int, footprint_length: float) -> np.ndarray:
     """Cell midpoints ``xi_i = (i - (n+1)/2) Lc/n``, ``i = 1..n`` (``n = 1`` gives 0)."""
     i = np.arange(1, n + 1, dtype=float)
@@ -227,6 +239,123 @@ class ContactModel:
             stiffness=self.kn * n,
             damping=self.cn * n,
         )
+
+    # -- the linear patch as data: h_i = r_i + on_i (a + b xi_i) ------------------
+    def patch_road(self, r: np.ndarray, r_rate: np.ndarray) -> PatchRoad:
+        """The parts of the spring law that the roughness fixes, for a solver that moves
+        the bridge's patch ``(a, b)`` in its iteration (MODEL.md section 8: ``a = w``,
+        ``b = w'`` at the contact centre). Element by element: ``r`` and ``r_rate`` may
+        hold many steps, one per row."""
+        touch = r - self._gap if self._radial else r
+        g = self.kn * touch + self.cn * r_rate if self.exponent == 1.0 else None
+        return PatchRoad(touch, r_rate, g)
+
+    def patch_forces(self, road: PatchRoad, on: np.ndarray | float, on_xi: np.ndarray | None,
+                     u_t: float, v_t: float, a: float, a_rate: float, b: float, b_rate: float,
+                     out: np.ndarray) -> bool:
+        """Each spring's ``Fz_i`` and sensitivities (as :meth:`evaluate`, to rounding)
+        into the rows of ``out`` (3, n), on the road ``h_i = r_i + on_i (a + b xi_i)``
+        with rate ``r_i' + on_i (a' + b' xi_i)``; ``road`` is one step's
+        :meth:`patch_road`.
+
+        Returns whether the law is linear: then row 1 holds each spring's 0/1 of
+        pushing (its ``kz`` is ``kn`` times that, its ``cz`` ``cn`` times) and row 2 is
+        not written; otherwise rows 1 and 2 hold ``kz`` and ``cz``.
+
+        ``on`` is 1.0 (every spring on the bridge; ``on_xi`` unused), 0.0 (none) or the
+        springs' 0/1 mask with ``on_xi = on xi``. A few operations on whole preallocated
+        arrays: on arrays this small the per-call cost of numpy is most of the work, so
+        the common cases take the fewest calls.
+        """
+        Fz_i, kz, cz = out
+        kn, cn = self.kn, self.cn
+        partial = isinstance(on, np.ndarray)
+        full = not partial and on == 1.0
+        # kz first holds the touch heights (less the shift below).
+        if full:
+            np.multiply(self.xi, b, out=kz)
+            kz += road.touch
+            shift, rate_shift = a, a_rate
+        elif not partial:
+            kz[:] = road.touch
+            shift = rate_shift = 0.0
+        else:
+            np.multiply(on_xi, b, out=kz)
+            kz += road.touch
+            np.multiply(on, a, out=cz)
+            kz += cz
+            shift = rate_shift = 0.0
+        if road.g is not None:
+            # The linear law, Fz_i = g_i + kn on_i (a + b xi_i) + cn on_i (a' + b' xi_i)
+            # - kn u_t - cn v_t (the cosines cancel, as in prepare()).
+            const = kn * (shift - u_t) + cn * (rate_shift - v_t)
+            if full:
+                np.multiply(self.xi, kn * b + cn * b_rate, out=Fz_i)
+                Fz_i += road.g
+                Fz_i += const
+            elif not partial:
+                np.add(road.g, const, out=Fz_i)
+            else:
+                np.multiply(on_xi, kn * b + cn * b_rate, out=Fz_i)
+                Fz_i += road.g
+                np.multiply(on, kn * a + cn * a_rate, out=cz)
+                Fz_i += cz
+                Fz_i += const
+            pushing = kz > u_t - shift
+            pushing &= Fz_i > 0.0
+            Fz_i *= pushing
+            kz[:] = pushing
+            return True
+        if full:
+            np.multiply(self.xi, b_rate, out=cz)
+            cz += road.rate
+        elif not partial:
+            cz[:] = road.rate
+        else:
+            np.multiply(on_xi, b_rate, out=cz)
+            cz += road.rate
+            cz += on * a_rate
+        delta = (kz + (shift - u_t)) * self.inv_cos
+        delta_rate = (cz + (rate_shift - v_t)) * self.inv_cos
+        d = np.maximum(delta, 0.0)
+        root = np.sqrt(d)
+        f = kn * d * root + cn * delta_rate
+        pushing = (delta > 0.0) & (f > 0.0)
+        np.multiply(f, pushing, out=Fz_i)
+        if self._radial:
+            Fz_i *= self.cos_theta
+        np.multiply(root, 1.5 * kn * pushing, out=kz)
+        np.multiply(pushing, cn, out=cz)
+        return False
+
+    def along_springs(self, Fz_i: np.ndarray) -> tuple[np.ndarray, float]:
+        """The spring forces ``f = Fz_i / cos`` (a new array) and ``Fx = -sum f sin``
+        from the vertical parts ``Fz_i`` (:meth:`patch_forces`)."""
+        if not self._radial:
+            return Fz_i.copy(), 0.0
+        f = Fz_i * self.inv_cos
+        return f, float(-(f @ self.sin_theta))
+
+    def patch_force(self, road: PatchRoad, on: float, u_t: float, v_t: float, a: float,
+                    a_rate: float) -> tuple[float, float, float]:
+        """:meth:`patch_forces` of a single spring at the centre (NSST: ``xi = 0``, so
+        ``b`` drops out): ``(Fz, kz, cz)`` as floats, for ``road`` of one step holding
+        one-element arrays. Scalar arithmetic: numpy calls cost more than the law."""
+        touch = float(road.touch[0]) + on * a
+        rate = float(road.rate[0]) + on * a_rate
+        delta = touch - u_t  # NSST's spring is vertical: the compression itself
+        if delta <= 0.0:
+            return 0.0, 0.0, 0.0
+        if self.exponent == 1.0:
+            f = self.kn * delta + self.cn * (rate - v_t)
+            k_delta = self.kn
+        else:
+            root = delta ** 0.5
+            f = self.kn * delta * root + self.cn * (rate - v_t)
+            k_delta = 1.5 * self.kn * root
+        if f <= 0.0:
+            return 0.0, 0.0, 0.0
+        return f, k_delta, self.cn
 
     # -- touchdown: the closed graph of the spring law where it jumps -------------
     def touch_heights(self, road: RoadUnderSprings) -> np.ndarray:

@@ -16,6 +16,7 @@ iteration that reaches the solution of the law's closed graph (docs/MODEL.md,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -36,6 +37,7 @@ from cbv_cosim.roughness import per_vehicle
 from cbv_cosim.scenario import Scenario
 from cbv_cosim.solvers.bodies import Body, Point, build_bodies
 from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
+from cbv_cosim.solvers.patch import PointTrack
 from cbv_cosim.system import (
     System,
     coupled_system,
@@ -274,6 +276,16 @@ class MonolithicStepper(Stepper):
         self.probe = np.zeros((nv + m, 1 + len(self.points)))
         bridge = next(i for i in system if is_bridge_model(i.model))
         self.probe[nv:, 0] = self.beam.shapes(bridge.parameters["sensor.x"])[0]
+        # The linear patch's per-step data, computed ahead a block of steps at a time.
+        self.tracks = ([PointTrack(p, self.beam, self.dt) for p in self.points]
+                       if self.patch == "linear" else None)
+        n_all = nv + m
+        self._J = np.empty((n_all, n_all))
+        self._Bx = np.zeros((4, 1 + m))  # a lone quarter car's rows [e_wheel; B]
+        self._Bx[0, 0] = 1.0
+        self._H = self.nm.history_coefficients()
+        self._Rates = self.nm.rates_coefficients()
+        self.data = None
         first = self.points[0].contact
         self.spring_forces = np.zeros((scenario.n_steps + 1, first.n))
 
@@ -299,25 +311,26 @@ class MonolithicStepper(Stepper):
             rows.append(_contact_row(forces, p.footprint.on_bridge(x_start), p.footprint))
             x_cs.append(x_start)
         self.Acc[nv:] = load / self.beam.modal_mass
-        self.x_cs, self.rows = x_cs, rows
+        self.x_cs, self.rows, self.data = x_cs, rows, None
         self.it = 0
 
     def step(self, n: int) -> int:
         i = n + 1
-        dt, nm, system = self.dt, self.nm, self.system
-        c0, A, nv = nm.c0, self.A, system.nv
-        M, C, Fg = system.M, system.C, system.Fg
+        dt, system = self.dt, self.system
+        nv = system.nv
+        Fg = system.Fg
         U, V, Acc = self.U, self.V, self.Acc
         t = i * dt
-        # Per contact: centre, roughness, patch and whether it touches the span.
-        setup = []
-        for p in self.points:
-            x_c = p.x_c(t)
-            r, r_rate = p.footprint.roughness(x_c, p.velocity)
-            P, Pd = system.patch_matrices(p, x_c)
-            setup.append((p, x_c, r, r_rate, P, Pd, P.T, bool(P.any() or Pd.any())))
-        hv, ha = nm.history(U, V, Acc)
-        b = Fg - M @ ha - C @ hv
+        if self.tracks is not None:
+            data = [track.at(i) for track in self.tracks]
+            coupled = [d.coupled for d in data]
+            x_cs = [d.x_c for d in data]
+        else:
+            data = self._exact_setup(t)
+            coupled = [d[-1] for d in data]
+            x_cs = [d[1] for d in data]
+        hv, ha = self._H.dot(np.array((U, V, Acc)))
+        b = Fg - system.M.dot(ha) - system.C.dot(hv)
         u = U.copy()
         # With several vehicles, one wholly off the span is decoupled from the rest: it
         # steps on its own (its subsystem's step on the rigid road), and its rows are
@@ -325,10 +338,179 @@ class MonolithicStepper(Stepper):
         apart: dict[int, VehicleOutputs] = {}
         if not self.single:
             for body in self.bodies:
-                if not any(setup[p.index][-1] for p in body.points):
+                if not any(coupled[p.index] for p in body.points):
                     for p, out in zip(body.points, self._step_apart(body, i, u), strict=True):
                         apart[p.index] = out
-        held = {body.index for body in self.bodies if body.points[0].index in apart}
+        held = [body for body in self.bodies if body.points[0].index in apart]
+        newton = self._newton_linear if self.tracks is not None else self._newton_exact
+        u, rows, it, du, du_prev, tangents = newton(t, u, hv, b, data, apart, held)
+        if rows is None:
+            if self.block is None or not _newton_cycles(du, du_prev):
+                raise ConvergenceError(
+                    f"monolithic Newton iteration did not converge at t = {t:.9g} s "
+                    f"(last correction {np.max(np.abs(du)):.3g} m)", t
+                )
+            patches = [(x_c, system.patch_matrices(p, x_c)[0])
+                       for p, x_c in zip(self.points, x_cs, strict=True)]
+            u, outs, block_iters = self.block.solve(i, U, V, Acc, hv, b, u[nv:], patches,
+                                                    tangents)
+            rows = [_outputs_row(out) for out in outs]
+            it += block_iters
+            self.fallback_steps += 1
+        self.V, self.Acc = self._Rates.dot(np.array((u - U, V, Acc)))
+        self.U = u
+        if not math.isfinite(sum(u.tolist())):
+            raise ConvergenceError(f"non-finite state at t = {t:.9g} s", t)
+        self.x_cs, self.data = x_cs, data
+        self.rows, self.it = rows, it
+        return it
+
+    def _hold(self, R: np.ndarray, J: np.ndarray, held) -> None:
+        for body in held:
+            d = body.dofs
+            R[d] = 0.0
+            J[d] = 0.0
+            J[d, d] = np.eye(body.size)
+
+    def _newton_linear(self, t, u, hv, b, data, apart, held):
+        """Newton on the linear patch (:mod:`.patch`). Returns ``u``, the accepted rows
+        (None: not converged), the iterations, the last two corrections and each
+        contact's largest tangent stiffness near the end.
+
+        Each contact reads the modes through its shapes ``B = [phi; phi'; phi'']`` at its
+        centre, and adds to the Newton system ``B^T G B`` (G: 2 x 3 of weighted spring
+        sums), a row and a column ``B^T g`` and its load ``B^T f``: stacked over the
+        contacts in contact, a handful of products per iteration for all of them. Every
+        sum in them runs over the modes or the contacts in contact only, so a vehicle
+        stepped on its own changes nothing of the others' arithmetic. A lone quarter
+        car, whose wheel row sits next to the modes, takes the four rows
+        ``[e_wheel; B]`` and one 4 x 4 block instead (fewer, larger products).
+        """
+        A, c0, nv = self.A, self.nm.c0, self.system.nv
+        active = [(track, d, track.point.dof, track.point.velocity)
+                  for track, d in zip(self.tracks, data, strict=True)
+                  if track.point.index not in apart]
+        tangents = [0.0] * len(self.points)
+        n_act = len(active)
+        lone = n_act == 1 and active[0][2] == nv - 1
+        if lone:
+            iw = nv - 1
+            Bx = self._Bx
+            Bx[1:, 1:] = active[0][1].B
+            BxT = Bx.T
+            J_sub = self._J[iw:, iw:]
+            known = Bx.dot(hv[iw:]).tolist()  # hv of the wheel, B hv of the modes
+            known_wheels = known[:1]
+            known = known[1:]
+        else:
+            if n_act == 0:
+                B = np.zeros((0, self.beam.n_modes))
+            elif n_act == 1:
+                B = active[0][1].B
+            else:
+                B = np.concatenate([d.B for _, d, *_ in active])
+            BT = B.T
+            G = np.zeros((3 * n_act, 3 * n_act))
+            FW = np.zeros((3 * n_act, 1 + n_act))  # [f | g of each contact] against B^T
+            wheels = [iw for _, _, iw, _ in active]
+            known = B.dot(hv[nv:]).tolist()  # B hv of the modes: q_rate = c0 q + hv
+            known_wheels = [float(hv[iw]) for iw in wheels]
+            Jqq = self._J[nv:, nv:]
+        J = self._J
+        du = du_prev = None
+        sums: list[tuple] = []
+        for it in range(1, NEWTON_MAX_ITER + 1):  # noqa: B007 (read after the loop)
+            if lone:
+                u_t, w, slope, curvature = Bx.dot(u[iw:]).tolist()
+                seen = (w, slope, curvature)
+                wheel_u = (u_t,)
+            else:
+                seen = B.dot(u[nv:]).tolist()  # w, w', w'' at each contact centre
+                wheel_u = [float(u[iw]) for iw in wheels]
+            sums = []
+            loads, tangent_list = [], []
+            for k, (track, d, _, v) in enumerate(active):
+                j = 3 * k
+                w, slope, curvature = seen[j:j + 3]
+                u_t = wheel_u[k]
+                v_t = c0 * u_t + known_wheels[k]
+                Fz, kz, cz, F0, K0, C0, F1, K1, C1, K2, C2 = track.sums(
+                    d, u_t, v_t, w, c0 * w + known[j] + v * slope, slope,
+                    c0 * slope + known[j + 1] + v * curvature)
+                tangent = kz + c0 * cz
+                # P = [on, on xi] [phi; phi'] and Pd = v [on, on xi] [phi'; phi''] (MODEL.md 8).
+                G0, G1, G2 = K0 + c0 * C0, K1 + c0 * C1, K2 + c0 * C2
+                g1, c1, c2 = G1 + v * C0, v * C1, v * C2
+                if lone:
+                    CM = np.array(((tangent, -G0, -g1, -c1), (-G0, G0, g1, c1),
+                                   (-G1, G1, G2 + c1, c2)))
+                    rv = (-Fz, F0, F1)
+                else:
+                    G[j:j + 2, j:j + 3] = ((G0, g1, c1), (G1, G2 + c1, c2))
+                    FW[j, 0], FW[j + 1, 0] = F0, F1
+                    FW[j, 1 + k], FW[j + 1, 1 + k] = G0, G1
+                    loads.append(Fz)
+                    tangent_list.append(tangent)
+                sums.append((track.point.index, Fz, kz, F0, F1, tangent))
+            np.copyto(J, A)
+            R = A.dot(u) - b
+            if lone:
+                J_sub += BxT[:, :3].dot(CM.dot(Bx))
+                R[iw:] += BxT[:, :3].dot(rv)
+            elif n_act:
+                GB = G.dot(B)
+                Jqq += BT.dot(GB)
+                cols = BT.dot(FW)
+                R[nv:] += cols[:, 0]
+                J[wheels, nv:] -= GB[0::3]
+                J[nv:, wheels] -= cols[:, 1:]
+                J[wheels, wheels] += tangent_list
+                R[wheels] -= loads
+            if held:
+                self._hold(R, J, held)
+            du_prev = du
+            # LAPACK directly: at 7x7 the wrapper of np.linalg.solve costs more than the solve.
+            _, _, du, info = lapack.dgesv(J, -R, overwrite_a=0, overwrite_b=1)
+            if info != 0:
+                raise ConvergenceError(f"singular Newton matrix at t = {t:.9g} s", t)
+            # Accept the iterate whose forces were just evaluated once the next
+            # correction is negligible: state and forces stay exactly consistent.
+            # Never the start value itself: a step whose whole increment is below the
+            # tolerance would otherwise be dropped, freezing the state (small dt).
+            if it > 1 and max(map(abs, du.tolist())) <= NEWTON_TOL:
+                return u, self._linear_rows(sums, apart), it, du, du_prev, tangents
+            u += du
+            if it > NEWTON_MAX_ITER - 2:  # the last two iterates: both sides of a cycle
+                for k, *_, tangent in sums:
+                    tangents[k] = max(tangents[k], tangent)
+        return u, None, it, du, du_prev, tangents
+
+    def _linear_rows(self, sums, apart) -> list[tuple]:
+        """Each contact's record row at the accepted iterate (``sums`` of
+        :meth:`_newton_linear`, the springs' forces in each track's buffer)."""
+        rows: list[tuple | None] = [None] * len(self.points)
+        for k, out in apart.items():
+            rows[k] = _outputs_row(out)
+        for k, Fz, kz, F0, F1, _ in sums:
+            f, Fx, n_active = self.tracks[k].springs(Fz)
+            rows[k] = (Fz, Fx, F1, kz, n_active, F0, f)
+        return rows
+
+    def _exact_setup(self, t: float) -> list[tuple]:
+        """Per contact for the exact patch: centre, roughness, patch and whether it
+        touches the span."""
+        setup = []
+        for p in self.points:
+            x_c = p.x_c(t)
+            r, r_rate = p.footprint.roughness(x_c, p.velocity)
+            P, Pd = self.system.patch_matrices(p, x_c)
+            setup.append((p, x_c, r, r_rate, P, Pd, P.T, bool(P.any() or Pd.any())))
+        return setup
+
+    def _newton_exact(self, t, u, hv, b, setup, apart, held):
+        """Newton with each contact's full patch matrices (the exact patch: the beam under
+        every spring). Returns as :meth:`_newton_linear`."""
+        A, nv, c0 = self.A, self.system.nv, self.nm.c0
         du = du_prev = None
         tangents = [0.0] * len(self.points)
         for it in range(1, NEWTON_MAX_ITER + 1):  # noqa: B007 (read after the loop)
@@ -336,12 +518,7 @@ class MonolithicStepper(Stepper):
             v_all = c0 * u + hv
             R = A @ u - b
             J = A.copy()
-            for body in self.bodies:
-                if body.index in held:
-                    d = body.dofs
-                    R[d] = 0.0
-                    J[d] = 0.0
-                    J[d, d] = np.eye(body.size)
+            self._hold(R, J, held)
             all_forces = []
             for p, _, r, r_rate, P, Pd, PT, coupled in setup:
                 if p.index in apart:
@@ -361,42 +538,19 @@ class MonolithicStepper(Stepper):
                     J[nv:, iw] -= PT @ g
                     J[nv:, nv:] += PT @ (g[:, None] * P + forces.cz[:, None] * Pd)
             du_prev = du
-            # LAPACK directly: at 7x7 the wrapper of np.linalg.solve costs more than the solve.
             _, _, du, info = lapack.dgesv(J, -R, overwrite_a=1, overwrite_b=1)
             if info != 0:
                 raise ConvergenceError(f"singular Newton matrix at t = {t:.9g} s", t)
-            # Accept the iterate whose forces were just evaluated once the next
-            # correction is negligible: state and forces stay exactly consistent.
-            # Never the start value itself: a step whose whole increment is below the
-            # tolerance would otherwise be dropped, freezing the state (small dt).
             if it > 1 and np.max(np.abs(du)) <= NEWTON_TOL:
                 rows = [_outputs_row(apart[p.index]) if f is None else
                         _contact_row(f, p.footprint.on_bridge(x_c), p.footprint)
                         for f, (p, x_c, *_) in zip(all_forces, setup, strict=True)]
-                break
+                return u, rows, it, du, du_prev, tangents
             u += du
-            if it > NEWTON_MAX_ITER - 2:  # the last two iterates: both sides of a cycle
+            if it > NEWTON_MAX_ITER - 2:
                 tangents = [tg if f is None else max(tg, f.stiffness + c0 * f.damping)
                             for tg, f in zip(tangents, all_forces, strict=True)]
-        else:
-            if self.block is None or not _newton_cycles(du, du_prev):
-                raise ConvergenceError(
-                    f"monolithic Newton iteration did not converge at t = {t:.9g} s "
-                    f"(last correction {np.max(np.abs(du)):.3g} m)", t
-                )
-            patches = [(x_c, P) for _, x_c, _, _, P, *_ in setup]
-            u, outs, block_iters = self.block.solve(i, U, V, Acc, hv, b, u[nv:], patches,
-                                                    tangents)
-            rows = [_outputs_row(out) for out in outs]
-            it += block_iters
-            self.fallback_steps += 1
-        self.V, self.Acc = nm.rates(u, U, V, Acc)
-        self.U = u
-        if not np.all(np.isfinite(u)):
-            raise ConvergenceError(f"non-finite state at t = {t:.9g} s", t)
-        self.x_cs = [x_c for _, x_c, *_ in setup]
-        self.rows, self.it = rows, it
-        return it
+        return u, None, it, du, du_prev, tangents
 
     def _step_apart(self, body: Body, i: int, u: np.ndarray) -> list[VehicleOutputs]:
         """Vehicle ``body``, wholly off the span, advanced to step ``i`` on its own; its
@@ -414,18 +568,26 @@ class MonolithicStepper(Stepper):
     def record(self, n: int, row: np.ndarray) -> None:
         probe, U, V, Acc = self.probe, self.U, self.V, self.Acc
         nv = self.system.nv
-        for k, x_c in enumerate(self.x_cs, start=1):
-            probe[nv:, k] = self.beam.shapes(x_c)[0]
-        readings = U @ probe
-        w_mid = readings[0]
+        if self.data is not None and self.tracks is not None:
+            for k, d in enumerate(self.data, start=1):
+                probe[nv:, k] = d.B[0]
+        else:
+            for k, x_c in enumerate(self.x_cs, start=1):
+                probe[nv:, k] = self.beam.shapes(x_c)[0]
         if self.single:
+            (w_mid, w_contact), (v_mid, _), (a_mid, _) = np.array((U, V, Acc)).dot(probe).tolist()
             Fz, Fx, My, stiffness, n_active, Fz_bridge, f = self.rows[0]
+            u_v, u_t = U[:2].tolist()
+            v_v, v_t = V[:2].tolist()
+            a_v, a_t = Acc[:2].tolist()
             row[:] = (
-                n * self.dt, self.x_cs[0], U[0], V[0], Acc[0], U[1], V[1], Acc[1],
-                w_mid, V @ probe[:, 0], Acc @ probe[:, 0],
-                Fz, Fx, My, stiffness, n_active, Fz_bridge, readings[1], self.it,
+                n * self.dt, self.x_cs[0], u_v, v_v, a_v, u_t, v_t, a_t,
+                w_mid, v_mid, a_mid,
+                Fz, Fx, My, stiffness, n_active, Fz_bridge, w_contact, self.it,
             )
         else:
+            readings = U @ probe
+            w_mid = readings[0]
             values = [n * self.dt, w_mid, V @ probe[:, 0], Acc @ probe[:, 0]]
             for body in self.bodies:
                 part = _half_car_values if body.half_car else _quarter_car_values
