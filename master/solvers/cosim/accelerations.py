@@ -9,9 +9,8 @@ the master's loop does not branch on which one it is.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg.lapack import dgels as _dgels
 from scipy.linalg.lapack import dgeqrf as _dgeqrf
-from scipy.linalg.lapack import dormqr as _dormqr
-from scipy.linalg.lapack import dtrtrs as _dtrtrs
 
 
 class Acceleration:
@@ -80,67 +79,80 @@ class IQNILS(Acceleration):
         self.reuse = reuse
         self.initial_relaxation = initial_relaxation
         self.qr_filter = qr_filter
-        self._old: list[tuple[np.ndarray, np.ndarray]] = []  # accepted steps' columns, newest first
-        self._old_steps: list[int] = []  # how many columns each kept step contributed
-        self._new: list[tuple[np.ndarray, np.ndarray]] = []  # this step, newest first
-        self._last: tuple[np.ndarray, np.ndarray] | None = None
+        # Column i of V and W as row i of one buffer, [V_i | W_i], newest first: no
+        # least-squares solve uses more than len(x) columns, so no more are kept, and a
+        # new one is written in place (cheaper than building matrices from lists).
+        self._VW = np.empty((0, 0))
+        self._count = 0  # columns held
+        self._new = 0  # of which made in this step
+        self._window: list[int] = []  # columns each of the last `reuse` steps made
+        self._last: np.ndarray | None = None  # [r, x_tilde] of the last call
         self._rank = 1 << 30  # columns the last least-squares solve kept
 
     def start_step(self) -> None:
-        self._new = []
+        self._new = 0
         self._last = None
 
     def next_iterate(self, x, x_tilde, scale):
         r = x_tilde - x
+        n = r.size
+        VW = self._VW
+        if VW.shape[1] != 2 * n:
+            VW = self._VW = np.empty((n, 2 * n))
+            self._count = 0
+        last = np.concatenate((r, x_tilde))
         if self._last is not None:
-            r_prev, xt_prev = self._last
-            self._new.insert(0, (r - r_prev, x_tilde - xt_prev))
-        self._last = (r, x_tilde)
+            c = min(self._count, n - 1)
+            if c:
+                VW[1:c + 1] = VW[:c]
+            np.subtract(last, self._last, out=VW[0])
+            self._count = c + 1
+            self._new += 1
+        self._last = last
         # The coupling data may have fewer independent directions than components (a
         # contact's position and speed do not iterate): start from one column more
         # than the last solve could use, the QR filter below trims the rest.
-        columns = (self._new + self._old)[: min(x.size, self._rank + 1)]
-        if not columns:
+        k = min(self._count, self._rank + 1)
+        if k == 0:
             return x + self.initial_relaxation * r
-        # Least squares in scaled units: the coupling data mix metres, radians and rates.
-        V = np.array([c[0] for c in columns]).T / scale[:, None]
-        W = np.array([c[1] for c in columns]).T
-        alpha = self._least_squares(V, -r / scale)
+        # Least squares in scaled units (the coupling data mix metres, radians and rates)
+        # for -alpha: argmin |V alpha + r| = -argmin |V alpha - r|.
+        alpha = self._least_squares((VW[:k, :n] / scale).T, r / scale)
         if alpha is None:
             return x + self.initial_relaxation * r
         self._rank = alpha.size
-        return x_tilde + W[:, :alpha.size] @ alpha
+        return x_tilde - VW[:alpha.size, n:].T.dot(alpha)
 
     def _least_squares(self, V: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """``argmin |V[:, :k] alpha - b|`` for the most columns ``k`` (newest first) that
         pass the QR filter, or None if not even the newest does.
 
         QR filter: the oldest of nearly dependent columns goes, as preCICE's QR1 filter
-        does, rather than let round-off set the step. One Householder QR serves every
-        ``k``: the factors of the leading ``k`` columns are those of ``V[:, :k]``, and the
-        reflectors past ``k`` leave the first ``k`` entries of ``Q^T b`` alone (LAPACK
-        directly: at this size the numpy wrappers cost ten times the solve)."""
-        qr, tau, _, info = _dgeqrf(V)
+        does, rather than let round-off set the step. The factors of the leading ``k``
+        columns are those of ``V[:, :k]``, so one Householder QR gives the diagonal the
+        filter reads; ``dgels`` then solves with the ``k`` kept (its own QR of them, the
+        same arithmetic). LAPACK directly: at this size the numpy wrappers cost ten times
+        the solve."""
+        qr, _, _, info = _dgeqrf(V)
         if info != 0:
             return None
-        diag = np.abs(np.diagonal(qr)).tolist()
+        diag = [abs(d) for d in qr.diagonal().tolist()]
         k = len(diag)
         while k and min(diag[:k]) <= self.qr_filter * max(diag[:k]):
             k -= 1
         if k == 0:
             return None
-        qtb, _, info = _dormqr("L", "T", qr, tau, b[:, None], max(1, V.shape[1]))
-        if info != 0:
-            return None
-        alpha, info = _dtrtrs(qr[:k, :k], qtb[:k, 0])
-        return alpha if info == 0 else None
+        _, alpha, info = _dgels(V[:, :k], b)
+        return alpha[:k] if info == 0 else None
 
     def end_step(self) -> None:
         if self.reuse > 0 and self._new:
-            self._old_steps.insert(0, len(self._new))
-            del self._old_steps[self.reuse:]
-            self._old = (self._new + self._old)[: sum(self._old_steps)]
-        self._new = []
+            self._window.insert(0, self._new)
+            del self._window[self.reuse:]
+            self._count = min(self._count, sum(self._window))
+        elif self.reuse == 0:
+            self._count = 0
+        self._new = 0
 
 
 # coupling.acceleration -> its class.
