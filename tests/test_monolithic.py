@@ -276,3 +276,38 @@ def test_convergence_error_names_the_time(monkeypatch):
         solve_monolithic(sc, harmonic_road())
     assert info.value.time == pytest.approx(sc.simulation.dt)
     assert "t = 0.001 s" in str(info.value)
+
+
+# -- the linear patch as data (solvers/patch.py) -------------------------------------------
+@pytest.mark.parametrize("x_start", [-0.2, 24.95])  # entering and leaving the span
+def test_point_track_is_the_footprint_step_by_step(x_start):
+    """The per-step data computed a block ahead are the footprint's and the beam's of
+    that one step, exactly: centre, roughness and its rate, the springs on the span and
+    the shapes, across a block boundary and while the footprint straddles a support."""
+    from cbv_cosim.solvers.patch import BLOCK_STEPS, PointTrack
+
+    s = scenario(model="RNMST", n=25, speed=5.0, x_start=x_start, stop_time=0.2)
+    stepper = monolithic.MonolithicStepper(s, harmonic_road())
+    point = stepper.points[0]
+    track = PointTrack(point, stepper.beam, s.simulation.dt)
+    straddling = 0
+    for i in (*range(1, 60), BLOCK_STEPS - 1, BLOCK_STEPS, BLOCK_STEPS + 1, 3 * BLOCK_STEPS):
+        t = i * s.simulation.dt
+        d = track.at(i)
+        x_c = point.x_c(t)
+        assert d.x_c == x_c
+        r, r_rate = point.footprint.roughness(x_c, point.velocity)
+        on = point.footprint.on_bridge(x_c)
+        road = point.contact.patch_road(r, r_rate)
+        np.testing.assert_array_equal(d.road.touch, road.touch)
+        np.testing.assert_array_equal(d.road.g, road.g)
+        if isinstance(d.on, np.ndarray):
+            mask = d.on
+        else:
+            mask = np.full(on.size, d.on)
+        np.testing.assert_array_equal(mask, on.astype(float))
+        straddling += isinstance(d.on, np.ndarray)
+        np.testing.assert_array_equal(d.B, np.array(stepper.beam.shapes(x_c)))
+        np.testing.assert_array_equal(d.X[1:], np.vstack((mask, mask * point.contact.xi,
+                                                          mask * point.contact.xi ** 2)))
+    assert straddling > 10

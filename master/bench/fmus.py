@@ -29,7 +29,6 @@ STEPS = 3000
 WARMUP = 200
 STATE_ROUNDS = 2000
 DT = 1e-3
-TARGETS_US = {"vehicle RNMST 250 springs": 60.0, "bridge 5 modes": 30.0}
 
 
 def _instance(fmu: Path, unzip_dir: Path, parameters: dict[str, object],
@@ -207,4 +206,4 @@ def layer_overhead(fmu_dir: Path, repeats: int = 2) -> dict[str, float]:
         shutil.rmtree(work, ignore_errors=True)
 
 
-__all__ = ["TARGETS_US", "contacts_overhead", "fmu_step_costs", "layer_overhead"]
+__all__ = ["contacts_overhead", "fmu_step_costs", "layer_overhead"]

@@ -12,8 +12,18 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 from cbv_cosim.bench.continuous import continuous_step_ratios, eigen_analysis_seconds
-from cbv_cosim.bench.fmus import TARGETS_US, contacts_overhead, fmu_step_costs, layer_overhead
+from cbv_cosim.bench.fmus import contacts_overhead, fmu_step_costs, layer_overhead
 from cbv_cosim.bench.road import profile_generation_seconds
+from cbv_cosim.bench.speed import (
+    BEFORE,
+    ITERATIONS_BEFORE,
+    TARGET_RATIOS,
+    TARGETS_US,
+    iqn_update_us,
+    monolithic_us,
+    nsst_smooth,
+    reference_us,
+)
 from cbv_cosim.fmu_build.builder import native_limitation
 from cbv_cosim.fmu_build.cache import ensure_fmus
 from cbv_cosim.roughness import road_for_scenario
@@ -80,11 +90,55 @@ def monolithic_pt1() -> Table:
     return Table("Monolithic solver", [Row(figure, statistics.median(times), target, note=note)])
 
 
+def _speed_row(name: str, value: float, reference: float, note: str = "") -> list[Row]:
+    """A step cost beside its absolute target, and its machine-corrected ratio to the
+    figure before the work on speed beside the target ratio (bench/speed.py)."""
+    rows = [Row(f"{name}", value, TARGETS_US[name], unit="us", note=note)]
+    before, ref_before = BEFORE[name], BEFORE["reference"]
+    if before > 0.0 and ref_before > 0.0:
+        ratio = (value / reference) / (before / ref_before)
+        rows.append(Row(f"{name}, over before (machine-corrected)", ratio,
+                        round(TARGET_RATIOS[name], 3), unit="x",
+                        note=f"before {before:.0f} us with reference {ref_before:.2f} us"))
+    return rows
+
+
+def step_costs() -> Table:
+    """The speed issue's step costs: monolithic PT1 and the smooth NSST case, implicit
+    PT1 with its iterations, one IQN-ILS update; each beside its absolute target (set on
+    a faster machine) and as a ratio to the earlier figure, corrected for the machine by
+    the reference workload measured in this run (bench/speed.py)."""
+    title = "Step costs (microseconds; ratios corrected by the reference workload)"
+    reference = reference_us()
+    rows = [Row("reference workload", reference, unit="us",
+                note="fixed mix of small numpy operations; measures the machine")]
+    rows += _speed_row("monolithic PT1", monolithic_us(pt1_scenario("monolithic")), reference,
+                       "RNMST 250 springs, rough road")
+    rows += _speed_row("monolithic NSST smooth", monolithic_us(nsst_smooth()), reference,
+                       "paper quarter car, 25 m at 5 m/s, 5 modes")
+    s = pt1_scenario("implicit")
+    res = solve_cosim(s, road_for_scenario(s), fmu_dir=ensure_fmus(None))
+    iterations = res.coupling["iterations_mean"]
+    rows += _speed_row("implicit PT1", 1e6 * res.wall_time_s / s.n_steps, reference,
+                       f"Gauss-Seidel, IQN-ILS, {iterations:.4f} iterations per step")
+    rows.append(Row("implicit PT1, iterations per step", iterations, ITERATIONS_BEFORE,
+                    unit="it"))
+    rows += _speed_row("IQN-ILS update", iqn_update_us(), reference,
+                       "next_iterate on PT1's four coupling components")
+    return Table(title, rows)
+
+
 def fmu_steps() -> Table:
     """One doStep (with its setReal/getReal) of each FMU through fmpy, and a state round trip."""
     title = "FMU calls (median, microseconds)"
     costs = fmu_step_costs(ensure_fmus(None))
-    rows = [Row(name, value, TARGETS_US.get(name), unit="us") for name, value in costs.items()]
+    reference = reference_us()
+    rows = []
+    for name, value in costs.items():
+        if name in TARGETS_US:
+            rows += _speed_row(name, value, reference)
+        else:
+            rows.append(Row(name, value, unit="us"))
     return Table(title, rows)
 
 
@@ -265,6 +319,7 @@ def half_car_pt1() -> Table:
 
 SECTIONS: list[Callable[[], Table]] = [
     road_generation,
+    step_costs,
     monolithic_pt1,
     fmu_steps,
     native_layer,
