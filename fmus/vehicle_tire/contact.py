@@ -25,29 +25,62 @@ from ..common.errors import ModelError
 TIRE_MODELS = ("NSST", "NMST", "RNMST")
 
 
-@dataclass(slots=True)
 class ContactForces:
     """Result of one evaluation of the footprint.
 
     ``f`` are the spring forces along each spring, ``Fz_i = f cos(theta)`` their
     vertical parts on the wheel (up positive), ``kz = dFz_i/dh_i = -dFz_i/du_t``
-    and ``cz = dFz_i/dh_i' = -dFz_i/du_t'`` their sensitivities.
+    and ``cz = dFz_i/dh_i' = -dFz_i/du_t'`` their sensitivities, ``delta`` the
+    compressions. ``n_active`` springs are in contact = carrying load: a compressed
+    spring whose damper would pull has let go (f = 0, no stiffness), as the contact
+    stiffness and ``Fz`` say.
+
+    A Newton iterate on the linear law needs only the totals: there ``delta``, ``kz``
+    and ``cz`` are made on first use from the springs that push (``pushing``).
     """
 
-    delta: np.ndarray
-    f: np.ndarray
-    Fz_i: np.ndarray
-    kz: np.ndarray
-    cz: np.ndarray
-    Fz: float
-    stiffness: float
-    damping: float
+    __slots__ = ("f", "Fz_i", "Fz", "stiffness", "damping", "n_active",
+                 "_delta", "_kz", "_cz", "_law")
+
+    def __init__(self, f: np.ndarray, Fz_i: np.ndarray, Fz: float, stiffness: float,
+                 damping: float, n_active: int, delta: np.ndarray | None = None,
+                 kz: np.ndarray | None = None, cz: np.ndarray | None = None,
+                 law: tuple | None = None):
+        self.f = f
+        self.Fz_i = Fz_i
+        self.Fz = Fz
+        self.stiffness = stiffness
+        self.damping = damping
+        self.n_active = n_active
+        self._delta = delta
+        self._kz = kz
+        self._cz = cz
+        # (model, touch heights, u_t, pushing mask) of the linear law, for the above.
+        self._law = law
 
     @property
-    def n_active(self) -> int:
-        # In contact = carrying load: a compressed spring whose damper would pull has
-        # let go (f = 0, no stiffness), as the contact stiffness and Fz say.
-        return int(np.count_nonzero(self.f > 0.0))
+    def delta(self) -> np.ndarray:
+        if self._delta is None:
+            model, touch, u_t, _ = self._law
+            delta = touch - u_t
+            if model._radial:
+                delta *= model.inv_cos
+            self._delta = delta
+        return self._delta
+
+    @property
+    def kz(self) -> np.ndarray:
+        if self._kz is None:
+            model, _, _, pushing = self._law
+            self._kz = model.kn * pushing
+        return self._kz
+
+    @property
+    def cz(self) -> np.ndarray:
+        if self._cz is None:
+            model, _, _, pushing = self._law
+            self._cz = model.cn * pushing
+        return self._cz
 
 
 @dataclass(frozen=True, slots=True)
@@ -174,16 +207,9 @@ class ContactModel:
         else:
             Fz_i = f
             Fz = float(f.sum())
-        return ContactForces(
-            delta=delta,
-            f=f,
-            Fz_i=Fz_i,
-            kz=kz,
-            cz=cz,
-            Fz=Fz,
-            stiffness=float(kz.sum()),
-            damping=self.cn * float(np.count_nonzero(pushing)),
-        )
+        n = int(np.count_nonzero(pushing))
+        return ContactForces(f, Fz_i, Fz, float(kz.sum()), self.cn * float(n), n,
+                             delta, kz, cz)
 
     # -- one time step: the road is fixed while Newton moves the wheel ------------
     def prepare(self, h: np.ndarray, h_rate: np.ndarray) -> RoadUnderSprings:
@@ -191,9 +217,9 @@ class ContactModel:
         if self.exponent != 1.0:
             return RoadUnderSprings(h, h_rate)
         touch = h - self._gap if self._radial else h
-        g = self.kn * touch
+        g = touch * self.kn
         if self.cn:
-            g = g + self.cn * h_rate
+            g += h_rate * self.cn
         return RoadUnderSprings(h, h_rate, touch, g)
 
     def vertical_force(self, road: RoadUnderSprings, u_t: float, v_t: float, patch=None):
@@ -209,36 +235,28 @@ class ContactModel:
             return forces.Fz, forces.stiffness, forces.damping
         s = self.kn * u_t + self.cn * v_t
         if patch is None:
-            pushing = (road.touch > u_t) & (road.g > s)
+            pushing = road.touch > u_t
+            pushing &= road.g > s
         else:
-            pushing = (road.touch > patch[0]) & (road.g > self.kn * patch[0] + self.cn * patch[1])
+            pushing = road.touch > patch[0]
+            pushing &= road.g > self.kn * patch[0] + self.cn * patch[1]
         n = int(np.count_nonzero(pushing))
-        return float(np.dot(road.g, pushing)) - n * s, self.kn * n, self.cn * n
+        return float(road.g.dot(pushing)) - n * s, self.kn * n, self.cn * n
 
     def forces(self, road: RoadUnderSprings, u_t: float, v_t: float) -> ContactForces:
         """``evaluate(u_t, v_t, road.h, road.h_rate)`` on a prepared road."""
         if road.g is None:
             return self.evaluate(u_t, v_t, road.h, road.h_rate)
-        Fz_i = road.g - (self.kn * u_t + self.cn * v_t)
-        pushing = (road.touch > u_t) & (Fz_i > 0.0)
-        Fz_i = np.where(pushing, Fz_i, 0.0)
-        delta = road.touch - u_t
-        if self._radial:
-            delta *= self.inv_cos
-            f = Fz_i * self.inv_cos
-        else:
-            f = Fz_i
+        pull = road.g - (self.kn * u_t + self.cn * v_t)
+        pushing = road.touch > u_t
+        pushing &= pull > 0.0
+        Fz_i = np.zeros(self.n)
+        np.putmask(Fz_i, pushing, pull)
+        f = Fz_i * self.inv_cos if self._radial else Fz_i
+        # Pushing means Fz_i > 0, so f > 0: n counts the springs in contact.
         n = int(np.count_nonzero(pushing))
-        return ContactForces(
-            delta=delta,
-            f=f,
-            Fz_i=Fz_i,
-            kz=self.kn * pushing,
-            cz=self.cn * pushing,
-            Fz=float(Fz_i.sum()),
-            stiffness=self.kn * n,
-            damping=self.cn * n,
-        )
+        return ContactForces(f, Fz_i, float(np.add.reduce(Fz_i)), self.kn * n, self.cn * n, n,
+                             law=(self, road.touch, u_t, pushing))
 
     # -- the linear patch as data: h_i = r_i + on_i (a + b xi_i) ------------------
     def patch_road(self, r: np.ndarray, r_rate: np.ndarray) -> PatchRoad:
@@ -405,22 +423,14 @@ class ContactModel:
         kz[springs] = (self.kn if self.exponent == 1.0 else 0.0) * carrying
         cz[springs] = self.cn * carrying
         n_pushing = int(np.count_nonzero(f > 0.0))
-        return ContactForces(
-            delta=delta,
-            f=f,
-            Fz_i=Fz_i,
-            kz=kz,
-            cz=cz,
-            Fz=float(Fz_i.sum()),
-            stiffness=float(kz.sum()),
-            damping=self.cn * n_pushing,
-        )
+        return ContactForces(f, Fz_i, float(Fz_i.sum()), float(kz.sum()), self.cn * n_pushing,
+                             n_pushing, delta, kz, cz)
 
     def horizontal_force(self, forces: ContactForces) -> float:
         """``Fx = -sum f_i sin(theta_i)``: a spring ahead of the centre pushes the wheel back."""
         if not self._radial:
             return 0.0
-        return float(-(forces.f * self.sin_theta).sum())
+        return float(-np.add.reduce(forces.f * self.sin_theta))
 
 
 class NSST(ContactModel):

@@ -80,6 +80,43 @@ class RoadProfile:
         s = self.slopes[j]
         return self.z[j] + s * (xs - self.x[j]), s
 
+    def cells(self, xi: np.ndarray) -> np.ndarray | None:
+        """Increasing offsets ``xi`` in grid cells, for :meth:`sample_along` (``None``:
+        the grid is not uniform, and points are searched)."""
+        return xi * self._inv_dx if self._uniform else None
+
+    def sample_along(self, x: float, xi: np.ndarray, cells: np.ndarray | None, velocity: float,
+                     out: np.ndarray) -> None:
+        """Heights at ``x + xi`` and their rates ``velocity r'`` when ``x`` moves at
+        ``velocity`` (the direction of travel, as :meth:`sample`'s ``ahead``), into the
+        rows of ``out`` (2, n). ``xi`` increasing, ``cells`` its :meth:`cells`.
+
+        Every step samples a footprint once: the offsets are scaled to cells once, the
+        clamp to the profile is skipped when both ends are inside (the segments are
+        monotone in ``xi``), and the arithmetic runs in place.
+        """
+        xs = x + xi
+        if cells is None:
+            j = self._segment(xs, 1 if velocity > 0 else -1)
+        else:
+            # As _segment(), with x's part of the cell coordinate added as one scalar: the
+            # result moves by rounding only, far inside the nudge of 1e-9 cells.
+            u0 = (x - self._x0) * self._inv_dx
+            if velocity > 0:
+                j = (cells + (u0 + 1e-9)).astype(np.intp)
+            else:
+                j = np.ceil(cells + (u0 - 1e-9)).astype(np.intp)
+                j -= 1
+            if j[0] < 0 or j[-1] > self.x.size - 2:
+                np.maximum(j, 0, out=j)
+                np.minimum(j, self.x.size - 2, out=j)
+        s = self.slopes[j]
+        r = out[0]
+        np.subtract(xs, self.x[j], out=r)
+        r *= s
+        r += self.z[j]
+        np.multiply(s, velocity, out=out[1])
+
 
     def require_under(self, x: float, reach: float, t: float, what: str = "footprint") -> None:
         """Raise if the footprint of half-length ``reach`` at ``x`` (time ``t``) leaves the

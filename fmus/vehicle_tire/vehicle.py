@@ -51,10 +51,17 @@ class Footprint:
         # Shared read-only arrays for the common cases of heights(): flat road,
         # footprint wholly on or wholly off the bridge (no per-step allocation).
         n = contact.n
-        self._zero = _frozen(np.zeros(n))
+        self._flat = _frozen(np.zeros((2, n)))
+        self._zero = self._flat[0]
         self._all_on = _frozen(np.ones(n, dtype=bool))
         self._all_off = _frozen(np.zeros(n, dtype=bool))
-        self._sampled: tuple[tuple[float, float], tuple[np.ndarray, np.ndarray]] | None = None
+        self._cells = None if road is None else road.cells(contact.xi)
+        self._ends = (float(contact.xi[0]), float(contact.xi[-1]))
+        self._sampled: tuple[tuple[float, float], np.ndarray] | None = None
+        # The bridge's patch a + b xi as columns (a, a') and (b, b'): heights and their
+        # rates are rows of one (2, n) array, each operation doing both.
+        self._a = np.zeros((2, 1))
+        self._b = np.zeros((2, 1))
 
     def on_bridge(self, x_c: float) -> np.ndarray:
         xs = x_c + self.contact.xi
@@ -63,41 +70,49 @@ class Footprint:
     def roughness(self, x_c: float, velocity: float) -> tuple[np.ndarray, np.ndarray]:
         """Road height under each spring and its rate ``V r'`` (springs' undeformed tips),
         ``V`` the signed velocity of the contact centre (MODEL.md section 12)."""
+        rough = self._roughness(x_c, velocity)
+        return rough[0], rough[1]
+
+    def _roughness(self, x_c: float, velocity: float) -> np.ndarray:
+        """:meth:`roughness` as the rows of one read-only (2, n) array."""
         if self.road is None:
-            return self._zero, self._zero
+            return self._flat
         # An implicit master repeats each step at the same position: sample once.
         key = (x_c, velocity)
         if self._sampled is not None and self._sampled[0] == key:
             return self._sampled[1]
-        r, slope = self.road.sample(x_c + self.contact.xi, 1 if velocity > 0 else -1)
-        value = (_frozen(r), _frozen(velocity * slope))
-        self._sampled = (key, value)
-        return value
+        rough = np.empty((2, self.contact.n))
+        self.road.sample_along(x_c, self.contact.xi, self._cells, velocity, rough)
+        rough.setflags(write=False)
+        self._sampled = (key, rough)
+        return rough
 
     def heights(self, x_c: float, velocity: float, bridge: BridgeKinematics):
         """``h_i = r_i + w + slope xi_i`` (on the bridge only) and its total rate."""
-        r, r_rate = self.roughness(x_c, velocity)
+        rough = self._roughness(x_c, velocity)
         xi = self.contact.xi
-        first, last = x_c + xi[0], x_c + xi[-1]
+        first, last = x_c + self._ends[0], x_c + self._ends[1]
+        if last < 0.0 or first > self.bridge_length:
+            return rough[0], rough[1], self._all_off
+        a, b = self._a, self._b
+        a[0, 0], a[1, 0] = bridge.w, bridge.w_rate
+        b[0, 0], b[1, 0] = bridge.slope, bridge.slope_rate
+        patch = xi * b
+        patch += a
         if first >= 0.0 and last <= self.bridge_length:
             on = self._all_on
-            h = r + (bridge.w + bridge.slope * xi)
-            h_rate = r_rate + (bridge.w_rate + bridge.slope_rate * xi)
-        elif last < 0.0 or first > self.bridge_length:
-            on = self._all_off
-            h, h_rate = r, r_rate
         else:
             on = self.on_bridge(x_c)
-            h = r + np.where(on, bridge.w + bridge.slope * xi, 0.0)
-            h_rate = r_rate + np.where(on, bridge.w_rate + bridge.slope_rate * xi, 0.0)
-        return h, h_rate, on
+            patch = np.where(on, patch, 0.0)
+        patch += rough
+        return patch[0], patch[1], on
 
     def bridge_load(self, Fz_i: np.ndarray, on: np.ndarray) -> tuple[float, float]:
         """``(Fz, My)`` of the springs on the bridge, ``on`` as returned by :meth:`heights`."""
         if on is self._all_off:
             return 0.0, 0.0
         on_load = Fz_i if on is self._all_on else np.where(on, Fz_i, 0.0)
-        return float(on_load.sum()), float(on_load @ self.contact.xi)
+        return float(np.add.reduce(on_load)), float(on_load.dot(self.contact.xi))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
