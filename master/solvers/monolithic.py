@@ -281,8 +281,10 @@ class MonolithicStepper(Stepper):
                        if self.patch == "linear" else None)
         n_all = nv + m
         self._J = np.empty((n_all, n_all))
-        self._Bx = np.zeros((4, 1 + m))  # a lone quarter car's rows [e_wheel; B]
-        self._Bx[0, 0] = 1.0
+        # A lone quarter car's rows [e_wheel; B] on (u_t, q), and a last row and column
+        # that carry the right-hand side through the same product.
+        self._Bx = np.zeros((5, 2 + m))
+        self._Bx[0, 0] = self._Bx[4, 1 + m] = 1.0
         self._H = self.nm.history_coefficients()
         self._Rates = self.nm.rates_coefficients()
         self.data = None
@@ -395,9 +397,10 @@ class MonolithicStepper(Stepper):
         lone = n_act == 1 and active[0][2] == nv - 1
         if lone:
             iw = nv - 1
-            Bx = self._Bx
-            Bx[1:, 1:] = active[0][1].B
-            BxT = Bx.T
+            Bx_aug = self._Bx
+            Bx_aug[1:4, 1:-1] = active[0][1].B
+            Bx = Bx_aug[:4, :-1]
+            BxT = Bx[:3].T
             J_sub = self._J[iw:, iw:]
             known = Bx.dot(hv[iw:]).tolist()  # hv of the wheel, B hv of the modes
             known_wheels = known[:1]
@@ -442,9 +445,9 @@ class MonolithicStepper(Stepper):
                 G0, G1, G2 = K0 + c0 * C0, K1 + c0 * C1, K2 + c0 * C2
                 g1, c1, c2 = G1 + v * C0, v * C1, v * C2
                 if lone:
-                    CM = np.array(((tangent, -G0, -g1, -c1), (-G0, G0, g1, c1),
-                                   (-G1, G1, G2 + c1, c2)))
-                    rv = (-Fz, F0, F1)
+                    # [CM | r]: the 3 x 4 block and the load, one product below.
+                    CM = np.array(((tangent, -G0, -g1, -c1, -Fz), (-G0, G0, g1, c1, F0),
+                                   (-G1, G1, G2 + c1, c2, F1)))
                 else:
                     G[j:j + 2, j:j + 3] = ((G0, g1, c1), (G1, G2 + c1, c2))
                     FW[j, 0], FW[j + 1, 0] = F0, F1
@@ -455,8 +458,9 @@ class MonolithicStepper(Stepper):
             np.copyto(J, A)
             R = A.dot(u) - b
             if lone:
-                J_sub += BxT[:, :3].dot(CM.dot(Bx))
-                R[iw:] += BxT[:, :3].dot(rv)
+                update = BxT.dot(CM.dot(Bx_aug))
+                J_sub += update[:, :-1]
+                R[iw:] += update[:, -1]
             elif n_act:
                 GB = G.dot(B)
                 Jqq += BT.dot(GB)
