@@ -25,6 +25,15 @@ def _finite(values: np.ndarray, names: list[str], instance: str, t: float) -> np
     return values
 
 
+def contiguous(positions: list[int]) -> np.ndarray | slice:
+    """``positions`` as an index of the coupling vector: a slice where they are a run of
+    consecutive positions (a view, cheaper than gathering, and the common case of one
+    vehicle), else an index array."""
+    if positions and positions == list(range(positions[0], positions[0] + len(positions))):
+        return slice(positions[0], positions[0] + len(positions))
+    return np.array(positions, dtype=np.intp)
+
+
 class Coupled:
     """The runners of a system's instances and the signal sets the master exchanges:
     per instance, the inputs its connections feed and the outputs they carry away."""
@@ -50,7 +59,7 @@ class Coupled:
             where.update({c: start + k for k, c in enumerate(out)})
             start += len(out)
         self.size_all = start
-        self.gather = {i.name: np.array([where[c] for c in system.inputs(i.name)], dtype=np.intp)
+        self.gather = {i.name: contiguous([where[c] for c in system.inputs(i.name)])
                        for i in system}
 
     def size(self, name: str) -> int:
@@ -64,10 +73,10 @@ class Coupled:
         """The coupling vector ``y`` as the instances' outputs are now."""
         return np.concatenate([self.outputs(i.name) for i in self.system])
 
-    def indices(self, names) -> np.ndarray:
+    def indices(self, names) -> np.ndarray | slice:
         """The positions in ``y`` of the outputs of the instances ``names``, in order."""
-        return np.concatenate([np.arange(self.slots[n].start, self.slots[n].stop)
-                               for n in names]).astype(np.intp)
+        return contiguous([k for n in names for k in range(self.slots[n].start,
+                                                             self.slots[n].stop)])
 
     def step_from(self, name: str, t: float, dt: float, y: np.ndarray) -> np.ndarray:
         """:meth:`step` with the inputs of ``name`` read from the coupling vector ``y``."""

@@ -136,7 +136,10 @@ class CosimStepper(Stepper):
                 if not implicit:
                     break
                 np.maximum(self.scale, np.abs(x_tilde), out=self.scale)
-                residual = float(np.max(np.abs(x_tilde - x) / self.scale))
+                change = x_tilde - x
+                np.abs(change, out=change)
+                change /= self.scale
+                residual = float(change.max())
                 if residual <= self.cfg.tolerance:
                     break
                 x = accel.next_iterate(x, x_tilde, self.scale)
