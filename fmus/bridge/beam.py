@@ -9,6 +9,7 @@ at the moving contact point.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import cos, sin
 
 import numpy as np
 
@@ -55,6 +56,9 @@ class ModalBeam:
         self.modal_mass = np.full(self.n_modes, 0.5 * self.mu * self.length)
         self.modal_damping = 2.0 * self.damping_ratio * self.omega * self.modal_mass
         self.modal_stiffness = self.omega**2 * self.modal_mass
+        # point_shapes's factors, as shapes forms them: kw * cos and (-kw * kw) * sin.
+        self._kw = self.wavenumber.tolist()
+        self._neg_kw2 = (-self.wavenumber * self.wavenumber).tolist()
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -82,6 +86,19 @@ class ModalBeam:
         s, c = np.sin(arg), np.cos(arg)
         kw = self.wavenumber
         return s, kw * c, -kw * kw * s
+
+    def point_shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`shapes` at one point as three lists: what the per-step arithmetic in
+        Python floats reads. ``math``'s sin and cos are the C library's, which numpy
+        uses too unless it has its own for the CPU (AVX-512): then within an ulp."""
+        phi, dphi, ddphi = [], [], []
+        for kw, curvature in zip(self._kw, self._neg_kw2, strict=True):
+            arg = x * kw
+            s = sin(arg)
+            phi.append(s)
+            dphi.append(kw * cos(arg))
+            ddphi.append(curvature * s)
+        return phi, dphi, ddphi
 
     def point_kinematics(self, x: float, speed: float, q, q_rate) -> PointKinematics:
         """Deflection, slope and their total time rates at a point moving at ``speed``."""
@@ -137,44 +154,82 @@ class ContactSet:
 
 
 class BridgeModes:
-    """The beam's modal coordinates advanced by Newmark (exact for the linear modes)."""
+    """The beam's modal coordinates advanced by Newmark (exact for the linear modes).
+
+    The state is three tuples of Python floats (``q``, ``q_rate``, ``q_acc`` read and
+    set it as arrays): for a few modes, scalar arithmetic beats numpy calls on arrays
+    this small, and a tuple is shared by the states taken of it, never copied. The
+    loads come as :class:`ContactLoad` objects, as one flat list (:meth:`step_flat`,
+    the Bridge FMU's inputs) or as a :class:`ContactSet`, which steps by numpy
+    products over all its contacts at once.
+    """
 
     def __init__(self, beam: ModalBeam):
         self.beam = beam
         m = beam.n_modes
         self.t = 0.0
-        self.q = np.zeros(m)
-        self.q_rate = np.zeros(m)
-        self.q_acc = np.zeros(m)
-        self._dt: float | None = None  # step size of the transition matrices below
+        self._q = self._q_rate = self._q_acc = (0.0,) * m
+        self._no_load = (0.0,) * m
+        self._dt: float | None = None  # step size of the transition below
         self._T = np.zeros((3 * m, 3 * m))
         self._B = np.zeros((3 * m, m))
-        self._shape_cache: dict[float, np.ndarray] = {}
+        # Per mode k: its rows of T (q, q', q'' against q_k, q_k', q_k'') and of B.
+        self._rows: list[tuple[float, ...]] = []
+        self._shape_cache: dict[float, tuple[list[float], list[float], list[float]]] = {}
         self._set_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._shapes_at = getattr(beam, "point_shapes", None) or self._listed_shapes
+
+    # -- state ---------------------------------------------------------------------
+    @property
+    def q(self) -> np.ndarray:
+        return np.array(self._q)
+
+    @q.setter
+    def q(self, value) -> None:
+        self._q = _floats(value)
+
+    @property
+    def q_rate(self) -> np.ndarray:
+        return np.array(self._q_rate)
+
+    @q_rate.setter
+    def q_rate(self, value) -> None:
+        self._q_rate = _floats(value)
+
+    @property
+    def q_acc(self) -> np.ndarray:
+        return np.array(self._q_acc)
+
+    @q_acc.setter
+    def q_acc(self, value) -> None:
+        self._q_acc = _floats(value)
 
     def get_state(self) -> dict:
-        return {"t": self.t, "q": self.q.copy(), "q_rate": self.q_rate.copy(),
-                "q_acc": self.q_acc.copy()}
+        return {"t": self.t, "q": self._q, "q_rate": self._q_rate, "q_acc": self._q_acc}
 
     def set_state(self, state: dict) -> None:
         self.t = float(state["t"])
-        self.q = np.array(state["q"], dtype=float)
-        self.q_rate = np.array(state["q_rate"], dtype=float)
-        self.q_acc = np.array(state["q_acc"], dtype=float)
+        self._q = _floats(state["q"])
+        self._q_rate = _floats(state["q_rate"])
+        self._q_acc = _floats(state["q_acc"])
 
-    def _shapes(self, x: float) -> np.ndarray:
-        """``[phi_k, phi_k', phi_k'']`` at ``x`` as one (3, m) array, kept for reuse.
+    # -- shapes --------------------------------------------------------------------
+    def _listed_shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
+        phi, dphi, ddphi = self.beam.shapes(x)
+        return phi.tolist(), dphi.tolist(), ddphi.tolist()
+
+    def _shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
+        """``phi_k``, ``phi_k'``, ``phi_k''`` at ``x`` as lists, kept for reuse.
 
         A step's load and the kinematics handed back are at the same contact
-        point, and the sensor never moves: each shape is evaluated once.
+        point, as are the iterations of an implicit master's step, and the sensor
+        never moves: each shape is evaluated once.
         """
         S = self._shape_cache.get(x)
         if S is None:
             if len(self._shape_cache) > 16:
                 self._shape_cache.clear()
-            S = np.array(self.beam.shapes(x))
-            S.flags.writeable = False
-            self._shape_cache[x] = S
+            S = self._shape_cache[x] = self._shapes_at(x)
         return S
 
     def _set_shapes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -193,6 +248,31 @@ class BridgeModes:
             shapes = self._set_cache[key] = (S, S[:2 * len(x)])
         return shapes
 
+    # -- loads ---------------------------------------------------------------------
+    def _add_load(self, Q: list[float] | None, x: float, Fz: float, My: float) -> list[float]:
+        """``Q`` plus one contact's ``-(Fz phi_k(x) + My phi_k'(x))``."""
+        phi, dphi, _ = self._shapes(x)
+        if Q is None:
+            return [-(Fz * p + My * d) for p, d in zip(phi, dphi, strict=True)]
+        return [Qk - (Fz * p + My * d) for Qk, p, d in zip(Q, phi, dphi, strict=True)]
+
+    def _contact_load(self, contacts) -> list[float] | None:
+        """The generalized force of :class:`ContactLoad` objects; None if none is loaded."""
+        Q = None
+        for c in contacts:
+            if c.Fz != 0.0 or c.My != 0.0:
+                Q = self._add_load(Q, c.x, c.Fz, c.My)
+        return Q
+
+    def _flat_load(self, loads) -> list[float] | None:
+        """The generalized force of the flat loads ``[x_1, v_1, Fz_1, My_1, x_2, ..]``."""
+        Q = None
+        for j in range(0, len(loads), 4):
+            Fz, My = loads[j + 2], loads[j + 3]
+            if Fz != 0.0 or My != 0.0:
+                Q = self._add_load(Q, loads[j], Fz, My)
+        return Q
+
     def load(self, contacts) -> np.ndarray:
         """``Q_k = -(Fz phi_k(x) + My phi_k'(x))`` summed over the contacts (a list of
         :class:`ContactLoad` or a :class:`ContactSet`)."""
@@ -200,20 +280,29 @@ class BridgeModes:
             values = contacts.values
             # [Fz_1..Fz_K, My_1..My_K] against [phi; phi'] of every contact: one product.
             return -(values[2:].reshape(-1) @ self._set_shapes(values[0])[1])
-        Q = np.zeros(self.beam.n_modes)
-        for c in contacts:
-            if c.Fz != 0.0 or c.My != 0.0:
-                S = self._shapes(c.x)
-                Q -= c.Fz * S[0] + c.My * S[1]
-        return Q
+        return np.array(self._contact_load(contacts) or self._no_load)
 
+    # -- time stepping -------------------------------------------------------------
     def initialize(self, contacts=()) -> None:
         """At rest and undeformed, with the accelerations the initial loads give."""
-        b = self.beam
+        if isinstance(contacts, ContactSet):
+            Q = self.load(contacts).tolist()
+        else:
+            Q = self._contact_load(contacts)
+        self._start(Q)
+
+    def initialize_flat(self, loads) -> None:
+        """:meth:`initialize` under the flat loads of :meth:`step_flat`."""
+        self._start(self._flat_load(loads))
+
+    def _start(self, Q: list[float] | None) -> None:
         self.t = 0.0
-        self.q = np.zeros(b.n_modes)
-        self.q_rate = np.zeros(b.n_modes)
-        self.q_acc = self.load(contacts) / b.modal_mass
+        self._q = self._q_rate = self._no_load
+        if Q is None:
+            self._q_acc = self._no_load
+        else:
+            self._q_acc = tuple(Qk / M for Qk, M in zip(Q, self.beam.modal_mass.tolist(),
+                                                        strict=True))
 
     def _transition(self, dt: float) -> None:
         """The Newmark step (MODEL.md section 6) of the decoupled modes as
@@ -222,7 +311,7 @@ class BridgeModes:
         Solved for the increment ``dq = q_{n+1} - q_n``,
         ``k_eff dq = Q - K q + (a1 M - c1 C) q' + (a2 M - c2 C) q''``, and the rates
         from ``dq`` as in ``Newmark.rates``: free of the cancellation that
-        ``q_{n+1} - q_n`` would suffer. Two small products then replace a dozen
+        ``q_{n+1} - q_n`` would suffer. Twelve numbers per mode then replace a dozen
         array operations per step.
         """
         nm = Newmark(dt)
@@ -245,29 +334,67 @@ class BridgeModes:
         dq = 1.0 / k_eff
         for i, row in enumerate((dq, *nm.rates(dq, zero, zero, zero))):
             self._B[i * m + d, d] = row
+        T, B = self._T.tolist(), self._B.tolist()
+        self._rows = [tuple(T[i * m + k][j * m + k] for i in range(3) for j in range(3))
+                      + tuple(B[i * m + k][k] for i in range(3)) for k in range(m)]
         self._dt = dt
 
+    def _advance(self, dt: float, Q) -> None:
+        """One step under the step-end generalized force ``Q`` (m floats)."""
+        if dt != self._dt:
+            self._transition(dt)
+        q1, v1, a1 = [], [], []
+        for (t00, t01, t02, t10, t11, t12, t20, t21, t22, b0, b1, b2), q, v, a, Qk in zip(
+                self._rows, self._q, self._q_rate, self._q_acc, Q, strict=True):
+            q1.append(t00 * q + t01 * v + t02 * a + b0 * Qk)
+            v1.append(t10 * q + t11 * v + t12 * a + b1 * Qk)
+            a1.append(t20 * q + t21 * v + t22 * a + b2 * Qk)
+        self._q, self._q_rate, self._q_acc = tuple(q1), tuple(v1), tuple(a1)
+        self.t += dt
+
     def step(self, dt: float, contacts) -> None:
+        """One step under the step-end loads (a list of :class:`ContactLoad` or a
+        :class:`ContactSet`)."""
+        if not isinstance(contacts, ContactSet):
+            self._advance(dt, self._contact_load(contacts) or self._no_load)
+            return
         if dt != self._dt:
             self._transition(dt)
         m = self.beam.n_modes
-        x = np.concatenate((self.q, self.q_rate, self.q_acc))
-        x = self._T @ x + self._B @ self.load(contacts)
-        # Fresh arrays each step: references kept by a caller stay as they were.
-        self.q, self.q_rate, self.q_acc = x[:m], x[m:2 * m], x[2 * m:]
+        x = np.array(self._q + self._q_rate + self._q_acc)
+        x = (self._T @ x + self._B @ self.load(contacts)).tolist()
+        self._q, self._q_rate, self._q_acc = tuple(x[:m]), tuple(x[m:2 * m]), tuple(x[2 * m:])
         self.t += dt
 
+    def step_flat(self, dt: float, loads) -> None:
+        """:meth:`step` under the loads of K contacts as one flat sequence
+        ``[x_1, v_1, Fz_1, My_1, x_2, ...]`` (the Bridge FMU's inputs, in its order)."""
+        self._advance(dt, self._flat_load(loads) or self._no_load)
+
+    # -- kinematics ----------------------------------------------------------------
     def kinematics(self, x: float, speed: float) -> PointKinematics:
         """``ModalBeam.point_kinematics`` at the current state, with cached shapes."""
-        S = self._shapes(x)
-        w, slope, curvature = (S @ self.q).tolist()
-        w_q_rate, slope_q_rate = (S[:2] @ self.q_rate).tolist()
-        return PointKinematics(
-            w=w,
-            slope=slope,
-            w_rate=w_q_rate + speed * slope,
-            slope_rate=slope_q_rate + speed * curvature,
-        )
+        return PointKinematics(*self._point(x, speed))
+
+    def kinematics_flat(self, loads) -> list[float]:
+        """``w``, ``slope``, ``w_rate``, ``slope_rate`` at each contact of the flat loads
+        of :meth:`step_flat`, one contact after the other: the Bridge FMU's outputs."""
+        out: list[float] = []
+        for j in range(0, len(loads), 4):
+            out += self._point(loads[j], loads[j + 1])
+        return out
+
+    def _point(self, x: float, speed: float) -> tuple[float, float, float, float]:
+        phi, dphi, ddphi = self._shapes(x)
+        w = slope = curvature = w_q_rate = slope_q_rate = 0.0
+        for p, d, dd, q, v in zip(phi, dphi, ddphi, self._q, self._q_rate, strict=True):
+            w += p * q
+            slope += d * q
+            curvature += dd * q
+            w_q_rate += p * v
+            slope_q_rate += d * v
+        # The rates with their convective parts v w' and v w''.
+        return w, slope, w_q_rate + speed * slope, slope_q_rate + speed * curvature
 
     def contact_kinematics(self, contacts: ContactSet) -> list[float]:
         """``kinematics`` of every contact of the set, as one list by rows: the K
@@ -277,8 +404,8 @@ class BridgeModes:
         x, v = contacts.values[:2]
         shapes, first = self._set_shapes(x)
         n = len(x)
-        at_q = (shapes @ self.q).tolist()  # w, slope and curvature of every contact
-        rates = (first @ self.q_rate).tolist()  # phi q' and phi' q' of every contact
+        at_q = (shapes @ np.array(self._q)).tolist()  # w, slope and curvature of every contact
+        rates = (first @ np.array(self._q_rate)).tolist()  # phi q' and phi' q' of every contact
         speeds = v.tolist() * 2
         # The rates with their convective parts v w' and v w''.
         return at_q[:2 * n] + [r + u * s for r, u, s in zip(rates, speeds, at_q[n:],
@@ -286,5 +413,17 @@ class BridgeModes:
 
     def sensor(self, x: float) -> tuple[float, float, float]:
         """Deflection, velocity and acceleration at the fixed point ``x``."""
-        phi = self._shapes(x)[0]
-        return float(phi @ self.q), float(phi @ self.q_rate), float(phi @ self.q_acc)
+        w = v = a = 0.0
+        for p, qk, vk, ak in zip(self._shapes(x)[0], self._q, self._q_rate, self._q_acc,
+                                 strict=True):
+            w += p * qk
+            v += p * vk
+            a += p * ak
+        return w, v, a
+
+
+def _floats(values) -> tuple[float, ...]:
+    """Modal coordinates as the state's tuple of Python floats."""
+    if type(values) is tuple:
+        return values
+    return tuple(np.asarray(values, dtype=float).reshape(-1).tolist())

@@ -330,6 +330,7 @@ class PiecewiseModalBeam:
         self.spans = tuple(spans) if spans is not None else (self.length,)
         self._breaks = breaks
         self._break_list = breaks[1:-1].tolist()
+        self._break_starts = breaks[:-1].tolist()
         zero = np.zeros_like(c[:, 0])
         # Rows: the powers 1, s, s^2, s^3; columns: phi, phi', phi'' of every mode.
         table = np.empty((len(c), 4, 3 * m))
@@ -362,6 +363,14 @@ class PiecewiseModalBeam:
         powers = np.stack((np.ones_like(s), s, s * s, s * s * s), axis=-1)
         out = np.einsum("...j,...jk->...k", powers, self._table[i])
         return out[..., :m], out[..., m:2 * m], out[..., 2 * m:]
+
+    def point_shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
+        """:meth:`shapes` at one point as three lists (the same arithmetic)."""
+        m = self.n_modes
+        i = bisect_right(self._break_list, x)
+        s = x - self._break_starts[i]
+        row = (np.array((1.0, s, s * s, s * s * s)) @ self._table[i]).tolist()
+        return row[:m], row[m:2 * m], row[2 * m:]
 
     def point_kinematics(self, x: float, speed: float, q, q_rate) -> PointKinematics:
         """Deflection, slope and their total time rates at a point moving at ``speed``."""

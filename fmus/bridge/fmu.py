@@ -9,9 +9,11 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ..common.fmi_slave import CosimSlave, DefaultExperiment
 from . import build_config
-from .beam import BridgeModes, ContactLoad, ContactSet
+from .beam import BridgeModes, ContactSet
 from .beams import make_beam, sensor_position
 
 # contact[1] .. contact[N_CONTACTS]: 1 in Bridge.fmu, K in Bridge_K<K>.fmu, whose
@@ -57,14 +59,9 @@ INPUTS = tuple(
         (f"contact[{k}].My", 0.0, "N.m", f"moment of contact {k} about its position"),
     )
 )
-# The variable names of each contact point, in ContactLoad's and BridgeKinematics' order.
-CONTACT_INPUTS = tuple(tuple(f"contact[{k}].{n}" for n in ("x", "v", "Fz", "My"))
-                       for k in range(1, N_CONTACTS + 1))
-CONTACT_OUTPUTS = tuple(tuple(f"contact[{k}].{n}" for n in ("w", "slope", "w_rate", "slope_rate"))
-                        for k in range(1, N_CONTACTS + 1))
-# The same names by quantity (every x, then every v, ...): ContactSet's rows.
-_INPUTS_BY_ROW = tuple(name for row in zip(*CONTACT_INPUTS, strict=True) for name in row)
-_OUTPUTS_BY_ROW = tuple(name for row in zip(*CONTACT_OUTPUTS, strict=True) for name in row)
+# The contact outputs in OUTPUTS order (w, slope, w_rate, slope_rate of each contact in
+# turn) as indices into BridgeModes.contact_kinematics's rows (every w, every slope, ..).
+_OUTPUT_ROWS = tuple(row * N_CONTACTS + k for k in range(N_CONTACTS) for row in range(4))
 OUTPUTS = (
     *(
         row
@@ -108,37 +105,35 @@ class BridgeSlave(CosimSlave):
         self.modes = BridgeModes(beam)
         return data
 
-    def _contacts(self, inputs: dict[str, Any]) -> list[ContactLoad] | ContactSet:
-        if N_CONTACTS >= VECTORIZED_FROM:
-            return ContactSet([inputs[name] for name in _INPUTS_BY_ROW])
-        return [ContactLoad(x=inputs[x], v=inputs[v], Fz=inputs[Fz], My=inputs[My])
-                for x, v, Fz, My in CONTACT_INPUTS]
+    def _contacts(self, inputs: list) -> ContactSet:
+        # INPUTS holds x, v, Fz, My of each contact in turn; ContactSet has them by row.
+        return ContactSet(np.reshape(inputs, (N_CONTACTS, 4)).T)
 
-    def _outputs(self, contacts: list[ContactLoad] | ContactSet) -> dict[str, Any]:
-        if isinstance(contacts, ContactSet):
-            out = dict(zip(_OUTPUTS_BY_ROW, self.modes.contact_kinematics(contacts),
-                           strict=True))
+    def _outputs(self, inputs: list) -> list:
+        modes = self.modes
+        if N_CONTACTS >= VECTORIZED_FROM:
+            by_row = modes.contact_kinematics(self._contacts(inputs))
+            out = [by_row[i] for i in _OUTPUT_ROWS]
         else:
-            out = {}
-            for c, (w, slope, w_rate, slope_rate) in zip(contacts, CONTACT_OUTPUTS,
-                                                         strict=True):
-                k = self.modes.kinematics(c.x, c.v)
-                out[w], out[slope], out[w_rate], out[slope_rate] = (k.w, k.slope, k.w_rate,
-                                                                    k.slope_rate)
-        out["sensor.w"], out["sensor.v"], out["sensor.a"] = self.modes.sensor(self.sensor_x)
+            out = modes.kinematics_flat(inputs)
+        out += modes.sensor(self.sensor_x)
         return out
 
-    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
+    def _initialize(self, inputs: list) -> list:
         # At rest and undeformed, with the accelerations the initial loads give
         # (MODEL.md sections 7 and 8: the master sets them before this call).
-        contacts = self._contacts(inputs)
-        self.modes.initialize(contacts)
-        return self._outputs(contacts)
+        if N_CONTACTS >= VECTORIZED_FROM:
+            self.modes.initialize(self._contacts(inputs))
+        else:
+            self.modes.initialize_flat(inputs)
+        return self._outputs(inputs)
 
-    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
-        contacts = self._contacts(inputs)
-        self.modes.step(dt, contacts)
-        return self._outputs(contacts)
+    def _step(self, t: float, dt: float, inputs: list) -> list:
+        if N_CONTACTS >= VECTORIZED_FROM:
+            self.modes.step(dt, self._contacts(inputs))
+        else:
+            self.modes.step_flat(dt, inputs)
+        return self._outputs(inputs)
 
     def _physics_state(self) -> dict[str, Any]:
         return self.modes.get_state()

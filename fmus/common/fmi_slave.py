@@ -30,10 +30,16 @@ Outputs asked for in Initialization Mode are computed from the values set so
 far, as ``exitInitializationMode`` would (FMI 2.0's InitialUnknowns), so a tool
 that exchanges them before exiting starts consistently.
 
-FMU states are complete: the variable values, the physics state (every array
-copied), the mode and the data read at initialization (the road profile), so a
-state restores bit for bit, also into a fresh instance after serialization.
-Serialized states are JSON plus raw array bytes: no pickle, nothing executed.
+FMU states are complete: the variable values, the physics state (copies, or
+values never changed in place), the mode and the data read at initialization (the
+road profile), so a state restores bit for bit, also into a fresh instance after
+serialization. Serialized states are JSON plus raw array bytes: no pickle, nothing
+executed.
+
+The per-step calls (``set_real`` of inputs, ``do_step``, ``get_real``) take the
+shortest path: the physics hooks take and return plain lists in the variable
+tables' order, and the finiteness of inputs and outputs is one test of their sum
+(names are looked up only when it fails).
 """
 
 from __future__ import annotations
@@ -91,6 +97,8 @@ UNITS: dict[str, dict[str, int]] = {
 TIME_TOLERANCE = 1e-9
 
 _PY_TYPES = {float: "Real", int: "Integer", str: "String"}
+# What an FMU state holds, in the order of its in-process tuple (CosimSlave._get_fmu_state).
+_STATE_FIELDS = ("values", "mode", "failure", "times", "build", "resources", "physics")
 _FMI_VARIABLES = {"Real": Real, "Integer": Integer, "String": String}
 
 
@@ -151,6 +159,7 @@ class CosimSlave(Fmi2Slave):
         self._real_inputs = frozenset(i for i in range(len(self._table))[self._input_slice]
                                       if self._table[i].type == "Real")
         self._output_vrs = frozenset(range(len(self._table))[self._output_slice])
+        self._reals = self._types["Real"]
         self._n_parameters = n_par
         for vr, row in enumerate(self._table):
             self.register_variable(self._fmi_variable(vr, row), nested=False)
@@ -214,13 +223,14 @@ class CosimSlave(Fmi2Slave):
         ``resources`` given, use them instead of reading anything."""
         raise NotImplementedError
 
-    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
+    def _initialize(self, inputs: list) -> list:
         """Set the physics' state at the start time; return the outputs. Inputs and
-        outputs are ``{variable name: value}``."""
+        outputs are lists of the values in the order of ``INPUTS`` and ``OUTPUTS``."""
         raise NotImplementedError
 
-    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
-        """One communication step from ``t`` with the inputs as step-end values."""
+    def _step(self, t: float, dt: float, inputs: list) -> list:
+        """One communication step from ``t`` with the inputs as step-end values (lists
+        as for :meth:`_initialize`)."""
         raise NotImplementedError
 
     def _physics_state(self) -> dict[str, Any]:
@@ -294,6 +304,9 @@ class CosimSlave(Fmi2Slave):
     # The runtime calls these with lists; they replace pythonfmu's per-variable
     # getter loop (type checks once per call, no exception ever escapes).
     def get_real(self, vrs):
+        if self._mode != INITIALIZATION and self._reals.issuperset(vrs):  # every step
+            values = self._values
+            return [values[vr] for vr in vrs]
         return self._getter("Real", "fmi2GetReal", vrs)
 
     def get_integer(self, vrs):
@@ -402,10 +415,12 @@ class CosimSlave(Fmi2Slave):
                     f"doStep from t = {current_time:.12g} s, but the FMU is at "
                     f"t = {self._time:.12g} s (restore a state to step again)"
                 )
-            inputs = self._checked_inputs(f"doStep at t = {current_time + step_size:.9g} s")
-            outputs = self._step(current_time, step_size, inputs)
-            self._write_outputs(outputs, current_time + step_size)
-            self._time = current_time + step_size
+            end = current_time + step_size
+            inputs = self._values[self._input_slice]
+            if not math.isfinite(sum(inputs)):  # one test for the common, all-finite case
+                self._checked_inputs(f"doStep at t = {end:.9g} s")
+            self._write_outputs(self._step(current_time, step_size, inputs), end)
+            self._time = end
             return True
         except ConvergenceError as exc:
             self.log(
@@ -423,23 +438,25 @@ class CosimSlave(Fmi2Slave):
     def terminate(self):
         pass
 
-    def _checked_inputs(self, where: str) -> dict[str, Any]:
-        """The inputs by name, unless one is not finite."""
+    def _checked_inputs(self, where: str) -> list:
+        """The inputs in ``INPUTS`` order, unless one is not finite."""
         inputs = self._values[self._input_slice]
         if not math.isfinite(sum(inputs)):  # one test for the common, all-finite case
             for name, value in zip(self._input_names, inputs, strict=True):
                 if not math.isfinite(value):
                     raise _Refused(f"input {name} = {value!r} is not finite ({where})")
-        return dict(zip(self._input_names, inputs, strict=True))
+        return inputs
 
-    def _write_outputs(self, outputs: dict[str, Any], t: float) -> None:
-        """Take the physics' outputs, by name; a missing one is a bug (KeyError)."""
-        values = [outputs[name] for name in self._output_names]
-        if not math.isfinite(sum(values)):  # one test for the common, all-finite case
-            for name, value in zip(self._output_names, values, strict=True):
+    def _write_outputs(self, outputs: list, t: float) -> None:
+        """Take the physics' outputs, in ``OUTPUTS`` order; a wrong count is a bug."""
+        if len(outputs) != len(self._output_names):
+            raise RuntimeError(f"the physics gave {len(outputs)} outputs for "
+                               f"{len(self._output_names)} output variables")
+        if not math.isfinite(sum(outputs)):  # one test for the common, all-finite case
+            for name, value in zip(self._output_names, outputs, strict=True):
                 if not math.isfinite(value):
                     raise _Refused(f"output {name} = {value!r} at t = {t:.9g} s is not finite")
-        self._values[self._output_slice] = values
+        self._values[self._output_slice] = outputs
 
     def _fail(self, message: str) -> None:
         """Enter the error state: log, and refuse to step from now on."""
@@ -458,50 +475,51 @@ class CosimSlave(Fmi2Slave):
         return False
 
     # -- FMU state -----------------------------------------------------------------
+    # In process a state is a tuple of _STATE_FIELDS (an implicit master takes and
+    # restores one every iteration: nothing is looked up by name); serialized, the
+    # dict of them. "build" identifies the built physics, in-process only; the
+    # resources are read-only arrays, shared, not copied.
     def _get_fmu_state(self):
         try:
-            return {
-                "values": list(self._values),
-                "mode": self._mode,
-                "failure": self._failure,
-                "times": (self._start_time, self._stop_time, self._time),
-                "build": self._build_token,  # in-process only: dropped when serialized
-                "resources": self._resources,  # read-only arrays: shared, not copied
-                "physics": self._physics_state() if self._build_token is not None else None,
-            }
+            return (tuple(self._values), self._mode, self._failure,
+                    (self._start_time, self._stop_time, self._time), self._build_token,
+                    self._resources,
+                    self._physics_state() if self._build_token is not None else None)
         except Exception as exc:  # noqa: BLE001
             self._fail(f"fmi2GetFMUstate: {exc}")
             return {"invalid": str(exc)}
 
     def _set_fmu_state(self, state):
         try:
-            if not isinstance(state, dict) or "invalid" in state:
-                why = state.get("invalid") if isinstance(state, dict) else type(state).__name__
+            if type(state) is not tuple or len(state) != len(_STATE_FIELDS):
+                why = (state.get("invalid", "a dict") if isinstance(state, dict)
+                       else type(state).__name__)
                 raise _Refused(f"not a state of this FMU ({why})")
-            if len(state["values"]) != len(self._values):
+            values, mode, failure, times, build, resources, physics = state
+            if len(values) != len(self._values):
                 raise _Refused("the state belongs to an FMU with other variables")
-            self._values[:] = state["values"]
-            physics = state["physics"]
+            self._values[:] = values
             if physics is None:
                 self._build_token = None  # taken before initialization
             else:
-                if self._build_token is None or state["build"] is not self._build_token:
+                if self._build_token is None or build is not self._build_token:
                     # A state of other physics (deserialized, or of another instance):
                     # rebuild from its parameters and its data, not from files.
-                    self._build(self.parameters(), state["resources"])
+                    self._build(self.parameters(), resources)
                     self._build_token = object()
-                    self._build_key = (tuple(self._values[:self._n_parameters]),
-                                       *state["times"][:2])
+                    self._build_key = (tuple(self._values[:self._n_parameters]), *times[:2])
                 self._set_physics_state(physics)
-            self._resources = state["resources"]
-            self._mode, self._failure = state["mode"], state["failure"]
-            self._start_time, self._stop_time, self._time = state["times"]
+            self._resources = resources
+            self._mode, self._failure = mode, failure
+            self._start_time, self._stop_time, self._time = times
         except Exception as exc:  # noqa: BLE001
             self._fail(f"fmi2SetFMUstate: {exc}")
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:
         try:
+            if type(state) is tuple:
+                state = dict(zip(_STATE_FIELDS, state, strict=True))
             return encode_state(state)
         except Exception as exc:  # noqa: BLE001 - an invalid state deserializes as such
             return encode_state({"invalid": f"cannot serialize: {exc}"})
@@ -509,7 +527,12 @@ class CosimSlave(Fmi2Slave):
     @staticmethod
     def _fmu_state_from_bytes(data: bytes):
         try:
-            return decode_state(data)
+            state = decode_state(data)
+            if isinstance(state, dict) and set(state) == set(_STATE_FIELDS):
+                return tuple(state[name] for name in _STATE_FIELDS)
+            if isinstance(state, dict) and "invalid" in state:
+                return state
+            return {"invalid": "not a state of this FMU"}
         except Exception as exc:  # noqa: BLE001
             return {"invalid": f"cannot deserialize: {exc}"}
 

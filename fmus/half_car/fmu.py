@@ -121,35 +121,27 @@ class HalfCarSlave(CosimSlave):
             road.require_covers(min(x0, x1) - reach, max(x0, x1) + reach)
         return road.as_resources()
 
-    def _outputs(self) -> dict[str, Any]:
+    def _outputs(self) -> list:
         vt = self.vehicle
-        out: dict[str, Any] = {}
-        for i, o in zip(AXLES, vt.outputs, strict=True):
-            out.update({
-                f"contact[{i}].x": vt.x_contact(i - 1), f"contact[{i}].v": vt.velocity,
-                f"contact[{i}].Fz": o.Fz_bridge, f"contact[{i}].My": o.My,
-                f"contact[{i}].Fx": o.Fx, f"contact[{i}].stiffness": o.stiffness,
-                f"contact[{i}].n_active": o.n_active, f"tire[{i}].Fz": o.Fz,
-            })
+        out: list = []
+        for i, o in enumerate(vt.outputs):  # OUTPUTS' order: each axle's, then the body's
+            out += (vt.x_contact(i), vt.velocity, o.Fz_bridge, o.My, o.Fx, o.stiffness,
+                    o.n_active, o.Fz)
         u, v, a = vt.u.tolist(), vt.v.tolist(), vt.a.tolist()
-        out.update({"u_b": u[0], "v_b": v[0], "a_b": a[0],
-                    "theta": u[1], "theta_rate": v[1], "theta_acc": a[1],
-                    "u_t1": u[2], "v_t1": v[2], "a_t1": a[2],
-                    "u_t2": u[3], "v_t2": v[3], "a_t2": a[3]})
+        out += (u[0], v[0], a[0], u[1], v[1], a[1], u[2], v[2], a[2], u[3], v[3], a[3])
         return out
 
     @staticmethod
-    def _kinematics(inputs: dict[str, Any]) -> tuple[BridgeKinematics, BridgeKinematics]:
-        return tuple(BridgeKinematics(
-            w=inputs[f"contact[{i}].w"], slope=inputs[f"contact[{i}].slope"],
-            w_rate=inputs[f"contact[{i}].w_rate"],
-            slope_rate=inputs[f"contact[{i}].slope_rate"]) for i in AXLES)
+    def _kinematics(inputs: list) -> tuple[BridgeKinematics, BridgeKinematics]:
+        # INPUTS' order: w, slope, w_rate, slope_rate of contact 1, then of contact 2.
+        return tuple(BridgeKinematics(w=w, slope=slope, w_rate=w_rate, slope_rate=slope_rate)
+                     for w, slope, w_rate, slope_rate in (inputs[:4], inputs[4:]))
 
-    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
+    def _initialize(self, inputs: list) -> list:
         self.vehicle.initialize(self._initial_state, self._kinematics(inputs))
         return self._outputs()
 
-    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
+    def _step(self, t: float, dt: float, inputs: list) -> list:
         vt = self.vehicle
         road = vt.footprints[0].road
         if road is not None:

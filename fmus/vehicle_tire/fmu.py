@@ -98,28 +98,24 @@ class VehicleTireSlave(CosimSlave):
         road.require_covers(min(x0, x1) - self._reach, max(x0, x1) + self._reach)
         return road.as_resources()
 
-    def _outputs(self) -> dict[str, Any]:
+    def _outputs(self) -> list:
         vt = self.vehicle
         o = vt.outputs
         (u_v, u_t), (v_v, v_t), (a_v, a_t) = vt.u.tolist(), vt.v.tolist(), vt.a.tolist()
-        return {
-            "contact.x": vt.x_c, "contact.v": vt.velocity, "contact.Fz": o.Fz_bridge,
-            "contact.My": o.My, "contact.Fx": o.Fx, "contact.stiffness": o.stiffness,
-            "contact.n_active": o.n_active, "u_v": u_v, "v_v": v_v, "a_v": a_v,
-            "u_t": u_t, "v_t": v_t, "a_t": a_t, "tire.Fz": o.Fz,
-        }
+        # OUTPUTS' order.
+        return [vt.x_c, vt.velocity, o.Fz_bridge, o.My, o.Fx, o.stiffness, o.n_active,
+                u_v, v_v, a_v, u_t, v_t, a_t, o.Fz]
 
     @staticmethod
-    def _kinematics(inputs: dict[str, Any]) -> BridgeKinematics:
-        return BridgeKinematics(w=inputs["contact.w"], slope=inputs["contact.slope"],
-                                w_rate=inputs["contact.w_rate"],
-                                slope_rate=inputs["contact.slope_rate"])
+    def _kinematics(inputs: list) -> BridgeKinematics:
+        w, slope, w_rate, slope_rate = inputs  # INPUTS' order
+        return BridgeKinematics(w=w, slope=slope, w_rate=w_rate, slope_rate=slope_rate)
 
-    def _initialize(self, inputs: dict[str, Any]) -> dict[str, Any]:
+    def _initialize(self, inputs: list) -> list:
         self.vehicle.initialize(self._initial_state, self._kinematics(inputs))
         return self._outputs()
 
-    def _step(self, t: float, dt: float, inputs: dict[str, Any]) -> dict[str, Any]:
+    def _step(self, t: float, dt: float, inputs: list) -> list:
         vt = self.vehicle
         road = vt.footprint.road
         if road is not None:
