@@ -87,7 +87,8 @@ class HalfCarTire:
     # -- physics ---------------------------------------------------------------
     def _output(self, i: int, forces, on) -> VehicleOutputs:
         footprint = self.footprints[i]
-        Fz_bridge, My = footprint.bridge_load(forces.Fz_i, on)
+        Fz_bridge, My = footprint.bridge_load(forces.Fz_i, on,
+                                              forces.Fz if forces.Fz_is_sum else None)
         return VehicleOutputs(Fz=forces.Fz, Fz_bridge=Fz_bridge, My=My,
                               Fx=footprint.contact.horizontal_force(forces),
                               stiffness=forces.stiffness, n_active=forces.n_active,
@@ -165,8 +166,13 @@ class HalfCarTire:
         t_new = t0 + (k + 1) * dt
         roads, ons = [], []
         for i, footprint in enumerate(self.footprints):
-            h, h_rate, on = footprint.heights(self.x_contact(i, t_new), self.velocity, bridge[i])
-            roads.append(footprint.contact.prepare(h, h_rate))
+            x_c = self.x_contact(i, t_new)
+            if footprint.single:
+                h, h_rate, on = footprint.point(x_c, self.velocity, bridge[i])
+                roads.append(footprint.contact.prepare_point(h, h_rate))
+            else:
+                h, h_rate, on = footprint.heights(x_c, self.velocity, bridge[i])
+                roads.append(footprint.contact.prepare(h, h_rate))
             ons.append(on)
         u_n, v_n, a_n = self.u, self.v, self.a
         hv, ha = nm.history(u_n, v_n, a_n)

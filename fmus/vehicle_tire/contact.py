@@ -36,32 +36,35 @@ class ContactForces:
     stiffness and ``Fz`` say.
 
     A Newton iterate on the linear law needs only the totals: there ``delta``, ``kz``
-    and ``cz`` are made on first use from the springs that push (``pushing``).
+    and ``cz`` are made on first use from the springs that push. ``Fz_is_sum``: ``Fz``
+    is ``Fz_i``'s sum as numpy sums it, which the load on the bridge can reuse.
     """
 
-    __slots__ = ("f", "Fz_i", "Fz", "stiffness", "damping", "n_active",
+    __slots__ = ("f", "Fz_i", "Fz", "stiffness", "damping", "n_active", "Fz_is_sum",
                  "_delta", "_kz", "_cz", "_law")
 
     def __init__(self, f: np.ndarray, Fz_i: np.ndarray, Fz: float, stiffness: float,
-                 damping: float, n_active: int, delta: np.ndarray | None = None,
-                 kz: np.ndarray | None = None, cz: np.ndarray | None = None,
-                 law: tuple | None = None):
+                 damping: float, n_active: int, Fz_is_sum: bool,
+                 delta: np.ndarray | None = None, kz: np.ndarray | None = None,
+                 cz: np.ndarray | None = None, law: tuple | None = None):
         self.f = f
         self.Fz_i = Fz_i
         self.Fz = Fz
         self.stiffness = stiffness
         self.damping = damping
         self.n_active = n_active
+        self.Fz_is_sum = Fz_is_sum
         self._delta = delta
         self._kz = kz
         self._cz = cz
-        # (model, touch heights, u_t, pushing mask) of the linear law, for the above.
+        # (model, touch heights, u_t) of the linear law, for the above: under it a spring
+        # pushes exactly where its Fz_i > 0.
         self._law = law
 
     @property
     def delta(self) -> np.ndarray:
         if self._delta is None:
-            model, touch, u_t, _ = self._law
+            model, touch, u_t = self._law
             delta = touch - u_t
             if model._radial:
                 delta *= model.inv_cos
@@ -71,15 +74,13 @@ class ContactForces:
     @property
     def kz(self) -> np.ndarray:
         if self._kz is None:
-            model, _, _, pushing = self._law
-            self._kz = model.kn * pushing
+            self._kz = self._law[0].kn * (self.Fz_i > 0.0)
         return self._kz
 
     @property
     def cz(self) -> np.ndarray:
         if self._cz is None:
-            model, _, _, pushing = self._law
-            self._cz = model.cn * pushing
+            self._cz = self._law[0].cn * (self.Fz_i > 0.0)
         return self._cz
 
 
@@ -98,6 +99,8 @@ class RoadUnderSprings:
     h_rate: np.ndarray
     touch: np.ndarray | None = None
     g: np.ndarray | None = None
+    # (touch, g) of a footprint of one spring as floats: its Newton in scalar arithmetic.
+    point: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -209,7 +212,7 @@ class ContactModel:
             Fz = float(f.sum())
         n = int(np.count_nonzero(pushing))
         return ContactForces(f, Fz_i, Fz, float(kz.sum()), self.cn * float(n), n,
-                             delta, kz, cz)
+                             not self._radial, delta, kz, cz)
 
     # -- one time step: the road is fixed while Newton moves the wheel ------------
     def prepare(self, h: np.ndarray, h_rate: np.ndarray) -> RoadUnderSprings:
@@ -221,6 +224,18 @@ class ContactModel:
         if self.cn:
             g += h_rate * self.cn
         return RoadUnderSprings(h, h_rate, touch, g)
+
+    def prepare_point(self, h: float, h_rate: float) -> RoadUnderSprings:
+        """:meth:`prepare` of a footprint of one spring (``n = 1``: ``xi = 0``, vertical)
+        from its road height and rate as floats; on arrays of one element each numpy
+        call costs more than the law, so the linear law keeps its floats too."""
+        hs, rates = np.array((h,)), np.array((h_rate,))
+        if self.exponent != 1.0:
+            return RoadUnderSprings(hs, rates)
+        g = h * self.kn
+        if self.cn:
+            g += h_rate * self.cn
+        return RoadUnderSprings(hs, rates, hs, np.array((g,)), (h, g))
 
     def vertical_force(self, road: RoadUnderSprings, u_t: float, v_t: float, patch=None):
         """``(Fz, -dFz/du_t, -dFz/dv_t)``: the totals a Newton iteration on the wheel needs.
@@ -234,6 +249,13 @@ class ContactModel:
             forces = self.evaluate(u_t, v_t, road.h, road.h_rate)
             return forces.Fz, forces.stiffness, forces.damping
         s = self.kn * u_t + self.cn * v_t
+        if road.point is not None:
+            touch, g = road.point
+            if patch is None:
+                pushing = touch > u_t and g > s
+            else:
+                pushing = touch > patch[0] and g > self.kn * patch[0] + self.cn * patch[1]
+            return (g - s, self.kn, self.cn) if pushing else (0.0, 0.0, 0.0)
         if patch is None:
             pushing = road.touch > u_t
             pushing &= road.g > s
@@ -247,6 +269,14 @@ class ContactModel:
         """``evaluate(u_t, v_t, road.h, road.h_rate)`` on a prepared road."""
         if road.g is None:
             return self.evaluate(u_t, v_t, road.h, road.h_rate)
+        if road.point is not None:
+            touch, g = road.point
+            pull = g - (self.kn * u_t + self.cn * v_t)
+            n = 1 if touch > u_t and pull > 0.0 else 0
+            Fz = pull if n else 0.0
+            Fz_i = np.array((Fz,))
+            return ContactForces(Fz_i, Fz_i, Fz, self.kn * n, self.cn * n, n, True,
+                                 law=(self, road.touch, u_t))
         pull = road.g - (self.kn * u_t + self.cn * v_t)
         pushing = road.touch > u_t
         pushing &= pull > 0.0
@@ -256,7 +286,7 @@ class ContactModel:
         # Pushing means Fz_i > 0, so f > 0: n counts the springs in contact.
         n = int(np.count_nonzero(pushing))
         return ContactForces(f, Fz_i, float(np.add.reduce(Fz_i)), self.kn * n, self.cn * n, n,
-                             law=(self, road.touch, u_t, pushing))
+                             True, law=(self, road.touch, u_t))
 
     # -- the linear patch as data: h_i = r_i + on_i (a + b xi_i) ------------------
     def patch_road(self, r: np.ndarray, r_rate: np.ndarray) -> PatchRoad:
@@ -424,7 +454,7 @@ class ContactModel:
         cz[springs] = self.cn * carrying
         n_pushing = int(np.count_nonzero(f > 0.0))
         return ContactForces(f, Fz_i, float(Fz_i.sum()), float(kz.sum()), self.cn * n_pushing,
-                             n_pushing, delta, kz, cz)
+                             n_pushing, True, delta, kz, cz)
 
     def horizontal_force(self, forces: ContactForces) -> float:
         """``Fx = -sum f_i sin(theta_i)``: a spring ahead of the centre pushes the wheel back."""

@@ -5,6 +5,8 @@ for the vehicle FMU and for the master.
 
 from __future__ import annotations
 
+import bisect
+import math
 import warnings
 from pathlib import Path
 
@@ -40,6 +42,7 @@ class RoadProfile:
         self._uniform = bool(np.allclose(dx, step, rtol=1e-9, atol=0.0))
         self._x0 = float(x[0])
         self._inv_dx = 1.0 / step
+        self._lists: tuple[list, list, list] | None = None  # for sample_point
 
     @property
     def start(self) -> float:
@@ -79,6 +82,24 @@ class RoadProfile:
         j = self._segment(xs, ahead)
         s = self.slopes[j]
         return self.z[j] + s * (xs - self.x[j]), s
+
+    def sample_point(self, x: float, velocity: float) -> tuple[float, float]:
+        """:meth:`sample_along` of the single point ``x`` (``xi = 0``), as floats: on one
+        point numpy's per-call cost is all there is, so this is scalar arithmetic on the
+        same formulas (the same bits)."""
+        if self._lists is None:
+            self._lists = (self.x.tolist(), self.z.tolist(), self.slopes.tolist())
+        xl, zl, sl = self._lists
+        if self._uniform:
+            u0 = (x - self._x0) * self._inv_dx
+            j = int(u0 + 1e-9) if velocity > 0 else math.ceil(u0 - 1e-9) - 1
+        elif velocity > 0:
+            j = bisect.bisect_right(xl, x) - 1
+        else:
+            j = bisect.bisect_left(xl, x) - 1
+        j = min(max(j, 0), len(xl) - 2)
+        s = sl[j]
+        return (x - xl[j]) * s + zl[j], s * velocity
 
     def cells(self, xi: np.ndarray) -> np.ndarray | None:
         """Increasing offsets ``xi`` in grid cells, for :meth:`sample_along` (``None``:

@@ -57,7 +57,9 @@ class Footprint:
         self._all_off = _frozen(np.zeros(n, dtype=bool))
         self._cells = None if road is None else road.cells(contact.xi)
         self._ends = (float(contact.xi[0]), float(contact.xi[-1]))
+        self.single = n == 1  # one spring: point() serves it
         self._sampled: tuple[tuple[float, float], np.ndarray] | None = None
+        self._sampled_point: tuple[tuple[float, float], tuple[float, float]] | None = None
         # The bridge's patch a + b xi as columns (a, a') and (b, b'): heights and their
         # rates are rows of one (2, n) array, each operation doing both.
         self._a = np.zeros((2, 1))
@@ -87,6 +89,25 @@ class Footprint:
         self._sampled = (key, rough)
         return rough
 
+    def point(self, x_c: float, velocity: float,
+              bridge: BridgeKinematics) -> tuple[float, float, np.ndarray]:
+        """:meth:`heights` of a footprint of one spring (at ``xi = 0``), as floats: the
+        same formulas in scalar arithmetic."""
+        x = x_c + self._ends[0]
+        key = (x_c, velocity)
+        if self.road is None:
+            r = rate = 0.0
+        elif self._sampled_point is not None and self._sampled_point[0] == key:
+            r, rate = self._sampled_point[1]
+        else:
+            r, rate = self.road.sample_point(x, velocity)
+            self._sampled_point = (key, (r, rate))
+        if x < 0.0 or x > self.bridge_length:
+            return r, rate, self._all_off
+        xi = self._ends[0]
+        return ((xi * bridge.slope + bridge.w) + r, (xi * bridge.slope_rate + bridge.w_rate) + rate,
+                self._all_on)
+
     def heights(self, x_c: float, velocity: float, bridge: BridgeKinematics):
         """``h_i = r_i + w + slope xi_i`` (on the bridge only) and its total rate."""
         rough = self._roughness(x_c, velocity)
@@ -107,12 +128,22 @@ class Footprint:
         patch += rough
         return patch[0], patch[1], on
 
-    def bridge_load(self, Fz_i: np.ndarray, on: np.ndarray) -> tuple[float, float]:
-        """``(Fz, My)`` of the springs on the bridge, ``on`` as returned by :meth:`heights`."""
+    def bridge_load(self, Fz_i: np.ndarray, on: np.ndarray,
+                    total: float | None = None) -> tuple[float, float]:
+        """``(Fz, My)`` of the springs on the bridge, ``on`` as returned by :meth:`heights`;
+        ``total``: ``Fz_i``'s sum, when known."""
         if on is self._all_off:
             return 0.0, 0.0
-        on_load = Fz_i if on is self._all_on else np.where(on, Fz_i, 0.0)
-        return float(np.add.reduce(on_load)), float(on_load.dot(self.contact.xi))
+        if total is not None and self.single:
+            return total, 0.0 + total * self._ends[0]  # numpy's dot of one element
+        if on is self._all_on:
+            on_load = Fz_i
+            if total is None:
+                total = float(np.add.reduce(Fz_i))
+        else:
+            on_load = np.where(on, Fz_i, 0.0)
+            total = float(np.add.reduce(on_load))
+        return total, float(on_load.dot(self.contact.xi))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -226,7 +257,8 @@ class VehicleTire:
         return self._outputs(forces, on)
 
     def _outputs(self, forces: ContactForces, on: np.ndarray) -> VehicleOutputs:
-        Fz_bridge, My = self.footprint.bridge_load(forces.Fz_i, on)
+        Fz_bridge, My = self.footprint.bridge_load(
+            forces.Fz_i, on, forces.Fz if forces.Fz_is_sum else None)
         return VehicleOutputs(
             Fz=forces.Fz,
             Fz_bridge=Fz_bridge,
@@ -313,8 +345,12 @@ class VehicleTire:
             t0, clock_dt, k = self.t, dt, 0
         t_new = t0 + (k + 1) * dt
         x_new = self.x_start + self.velocity * t_new
-        h, h_rate, on = self.footprint.heights(x_new, self.velocity, bridge)
-        road = self.contact.prepare(h, h_rate)
+        if self.footprint.single:
+            h, h_rate, on = self.footprint.point(x_new, self.velocity, bridge)
+            road = self.contact.prepare_point(h, h_rate)
+        else:
+            h, h_rate, on = self.footprint.heights(x_new, self.velocity, bridge)
+            road = self.contact.prepare(h, h_rate)
         (un0, un1), (vn0, vn1), (an0, an1) = self.u.tolist(), self.v.tolist(), self.a.tolist()
         # Newmark history: step-end v = c0 u + hv, a = a0 u + ha (common/newmark.py).
         hv0 = -c0 * un0 + c1 * vn0 + c2 * an0
@@ -332,11 +368,13 @@ class VehicleTire:
         u0 = (b0 - A01 * u1) / A00
         self.t = t_new
         self._clock = (t0, clock_dt, k + 1)
-        self.u = np.array((u0, u1))
-        self.v = np.array((c0 * (u0 - un0) + c1 * vn0 + c2 * an0,
-                           c0 * (u1 - un1) + c1 * vn1 + c2 * an1))
-        self.a = np.array((a0 * (u0 - un0) - a1 * vn0 - a2 * an0,
-                           a0 * (u1 - un1) - a1 * vn1 - a2 * an1))
+        # One array for the three: they are replaced each step, never changed in place.
+        state = np.array((u0, u1,
+                          c0 * (u0 - un0) + c1 * vn0 + c2 * an0,
+                          c0 * (u1 - un1) + c1 * vn1 + c2 * an1,
+                          a0 * (u0 - un0) - a1 * vn0 - a2 * an0,
+                          a0 * (u1 - un1) - a1 * vn1 - a2 * an1))
+        self.u, self.v, self.a = state[:2], state[2:4], state[4:]
         self.bridge = bridge
         self.outputs = self._outputs(forces, on)
         return self.outputs
