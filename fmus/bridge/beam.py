@@ -162,12 +162,17 @@ class BridgeModes:
     loads come as :class:`ContactLoad` objects, as one flat list (:meth:`step_flat`,
     the Bridge FMU's inputs) or as a :class:`ContactSet`, which steps by numpy
     products over all its contacts at once.
+
+    ``sensor_x``: a fixed point whose deflection, velocity and acceleration each step
+    reads on the way (the Bridge FMU's sensor), for :meth:`sensor` to hand back.
     """
 
-    def __init__(self, beam: ModalBeam):
+    def __init__(self, beam: ModalBeam, sensor_x: float | None = None):
         self.beam = beam
         m = beam.n_modes
         self.t = 0.0
+        self.sensor_x = sensor_x
+        self._reading: tuple[float, float, float] | None = None  # at sensor_x, this state
         self._q = self._q_rate = self._q_acc = (0.0,) * m
         self._no_load = (0.0,) * m
         self._dt: float | None = None  # step size of the transition below
@@ -187,6 +192,7 @@ class BridgeModes:
     @q.setter
     def q(self, value) -> None:
         self._q = _floats(value)
+        self._reading = None
 
     @property
     def q_rate(self) -> np.ndarray:
@@ -195,6 +201,7 @@ class BridgeModes:
     @q_rate.setter
     def q_rate(self, value) -> None:
         self._q_rate = _floats(value)
+        self._reading = None
 
     @property
     def q_acc(self) -> np.ndarray:
@@ -203,6 +210,7 @@ class BridgeModes:
     @q_acc.setter
     def q_acc(self, value) -> None:
         self._q_acc = _floats(value)
+        self._reading = None
 
     def get_state(self) -> dict:
         return {"t": self.t, "q": self._q, "q_rate": self._q_rate, "q_acc": self._q_acc}
@@ -212,6 +220,7 @@ class BridgeModes:
         self._q = _floats(state["q"])
         self._q_rate = _floats(state["q_rate"])
         self._q_acc = _floats(state["q_acc"])
+        self._reading = None
 
     # -- shapes --------------------------------------------------------------------
     def _listed_shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
@@ -227,7 +236,7 @@ class BridgeModes:
         """
         S = self._shape_cache.get(x)
         if S is None:
-            if len(self._shape_cache) > 16:
+            if len(self._shape_cache) > 64:
                 self._shape_cache.clear()
             S = self._shape_cache[x] = self._shapes_at(x)
         return S
@@ -297,6 +306,7 @@ class BridgeModes:
 
     def _start(self, Q: list[float] | None) -> None:
         self.t = 0.0
+        self._reading = None
         self._q = self._q_rate = self._no_load
         if Q is None:
             self._q_acc = self._no_load
@@ -340,16 +350,26 @@ class BridgeModes:
         self._dt = dt
 
     def _advance(self, dt: float, Q) -> None:
-        """One step under the step-end generalized force ``Q`` (m floats)."""
+        """One step under the step-end generalized force ``Q`` (m floats), reading the
+        sensor on the way."""
         if dt != self._dt:
             self._transition(dt)
+        watched = self._no_load if self.sensor_x is None else self._shapes(self.sensor_x)[0]
         q1, v1, a1 = [], [], []
-        for (t00, t01, t02, t10, t11, t12, t20, t21, t22, b0, b1, b2), q, v, a, Qk in zip(
-                self._rows, self._q, self._q_rate, self._q_acc, Q, strict=True):
-            q1.append(t00 * q + t01 * v + t02 * a + b0 * Qk)
-            v1.append(t10 * q + t11 * v + t12 * a + b1 * Qk)
-            a1.append(t20 * q + t21 * v + t22 * a + b2 * Qk)
+        w = w_rate = w_acc = 0.0
+        for (t00, t01, t02, t10, t11, t12, t20, t21, t22, b0, b1, b2), q, v, a, Qk, p in zip(
+                self._rows, self._q, self._q_rate, self._q_acc, Q, watched, strict=True):
+            q_next = t00 * q + t01 * v + t02 * a + b0 * Qk
+            v_next = t10 * q + t11 * v + t12 * a + b1 * Qk
+            a_next = t20 * q + t21 * v + t22 * a + b2 * Qk
+            q1.append(q_next)
+            v1.append(v_next)
+            a1.append(a_next)
+            w += p * q_next
+            w_rate += p * v_next
+            w_acc += p * a_next
         self._q, self._q_rate, self._q_acc = tuple(q1), tuple(v1), tuple(a1)
+        self._reading = None if self.sensor_x is None else (w, w_rate, w_acc)
         self.t += dt
 
     def step(self, dt: float, contacts) -> None:
@@ -364,6 +384,7 @@ class BridgeModes:
         x = np.array(self._q + self._q_rate + self._q_acc)
         x = (self._T @ x + self._B @ self.load(contacts)).tolist()
         self._q, self._q_rate, self._q_acc = tuple(x[:m]), tuple(x[m:2 * m]), tuple(x[2 * m:])
+        self._reading = None
         self.t += dt
 
     def step_flat(self, dt: float, loads) -> None:
@@ -413,6 +434,8 @@ class BridgeModes:
 
     def sensor(self, x: float) -> tuple[float, float, float]:
         """Deflection, velocity and acceleration at the fixed point ``x``."""
+        if x == self.sensor_x and self._reading is not None:
+            return self._reading
         w = v = a = 0.0
         for p, qk, vk, ak in zip(self._shapes(x)[0], self._q, self._q_rate, self._q_acc,
                                  strict=True):

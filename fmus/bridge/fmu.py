@@ -20,11 +20,13 @@ from .beams import make_beam, sensor_position
 # bundle carries a build_config of its own (fmu_build/builder.py).
 N_CONTACTS = int(build_config.N_CONTACTS)
 MODEL_IDENTIFIER = str(build_config.MODEL_IDENTIFIER)
-# From this many contacts on, the products over all contacts at once (ContactSet)
-# beat the loop over each: measured a step + kinematics at 63 against 64 us with
-# two contacts, one loaded, and 64 against 80 us with four. One contact keeps the
-# loop, and Bridge.fmu its arithmetic, bit for bit.
-VECTORIZED_FROM = 2
+# From this many contacts on, the products over all contacts at once (ContactSet) beat
+# the loop over each in Python floats: measured a step and the kinematics at 82 against
+# 83 us with eight contacts, all moving and loaded, and 79 against 47 us with four (with
+# one of them loaded the loop wins up to sixteen and beyond). In the loop a contact that
+# carries nothing adds nothing to the load: below this, Bridge_K<K>.fmu with one loaded
+# contact is Bridge.fmu bit for bit.
+VECTORIZED_FROM = 8
 
 # Start values: MODEL.md section 10 (the paper's bridge). sensor.x < 0 means
 # midspan, whatever the length: a user who changes only `length` keeps the
@@ -102,7 +104,7 @@ class BridgeSlave(CosimSlave):
     def _build(self, p: dict[str, Any], resources: dict[str, Any] | None) -> dict[str, Any]:
         beam, data = make_beam(p, resources)
         self.sensor_x = sensor_position(p)
-        self.modes = BridgeModes(beam)
+        self.modes = BridgeModes(beam, self.sensor_x)
         return data
 
     def _contacts(self, inputs: list) -> ContactSet:
