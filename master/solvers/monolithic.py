@@ -280,7 +280,8 @@ class MonolithicStepper(Stepper):
         self.tracks = ([PointTrack(p, self.beam, self.dt) for p in self.points]
                        if self.patch == "linear" else None)
         n_all = nv + m
-        self._J = np.empty((n_all, n_all))
+        # Fortran order: LAPACK factors it in place, without a transposed copy.
+        self._J = np.empty((n_all, n_all), order="F")
         # A lone quarter car's rows [e_wheel; B] on (u_t, q), and a last row and column
         # that carry the right-hand side through the same product.
         self._Bx = np.zeros((5, 2 + m))
@@ -456,25 +457,25 @@ class MonolithicStepper(Stepper):
                     tangent_list.append(tangent)
                 sums.append((track.point.index, Fz, kz, F0, F1, tangent))
             np.copyto(J, A)
-            R = A.dot(u) - b
+            R = b - A.dot(u)  # minus the residual: the right-hand side of J du = -R
             if lone:
                 update = BxT.dot(CM.dot(Bx_aug))
                 J_sub += update[:, :-1]
-                R[iw:] += update[:, -1]
+                R[iw:] -= update[:, -1]
             elif n_act:
                 GB = G.dot(B)
                 Jqq += BT.dot(GB)
                 cols = BT.dot(FW)
-                R[nv:] += cols[:, 0]
+                R[nv:] -= cols[:, 0]
                 J[wheels, nv:] -= GB[0::3]
                 J[nv:, wheels] -= cols[:, 1:]
                 J[wheels, wheels] += tangent_list
-                R[wheels] -= loads
+                R[wheels] += loads
             if held:
                 self._hold(R, J, held)
             du_prev = du
             # LAPACK directly: at 7x7 the wrapper of np.linalg.solve costs more than the solve.
-            _, _, du, info = lapack.dgesv(J, -R, overwrite_a=0, overwrite_b=1)
+            _, _, du, info = lapack.dgesv(J, R, overwrite_a=1, overwrite_b=1)
             if info != 0:
                 raise ConvergenceError(f"singular Newton matrix at t = {t:.9g} s", t)
             # Accept the iterate whose forces were just evaluated once the next
