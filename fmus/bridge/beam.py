@@ -156,90 +156,97 @@ class ContactSet:
 class BridgeModes:
     """The beam's modal coordinates advanced by Newmark (exact for the linear modes).
 
-    The state is three tuples of Python floats (``q``, ``q_rate``, ``q_acc`` read and
-    set it as arrays): for a few modes, scalar arithmetic beats numpy calls on arrays
-    this small, and a tuple is shared by the states taken of it, never copied. The
-    loads come as :class:`ContactLoad` objects, as one flat list (:meth:`step_flat`,
-    the Bridge FMU's inputs) or as a :class:`ContactSet`, which steps by numpy
-    products over all its contacts at once.
-
-    ``sensor_x``: a fixed point whose deflection, velocity and acceleration each step
-    reads on the way (the Bridge FMU's sensor), for :meth:`sensor` to hand back.
+    The state is one array ``[q, q', q'']``, made afresh by each step and never
+    changed in place, so that the states taken of it share it (``q``, ``q_rate`` and
+    ``q_acc`` hand out copies). A step is a few matrix products (the transition, the
+    shapes against the modes), each one ``ndarray.dot`` call, whose rounding the
+    results keep; what lies between them (the load, the rates' convective parts, a
+    sensor's sums) is arithmetic on Python floats, numpy's elementwise bits at a
+    fraction of a call's cost. The loads come as :class:`ContactLoad` objects, as one
+    flat list (:meth:`step_flat`, :meth:`respond`: the Bridge FMU's inputs) or as a
+    :class:`ContactSet`, whose load is one product over all its contacts.
     """
 
-    def __init__(self, beam: ModalBeam, sensor_x: float | None = None):
+    def __init__(self, beam: ModalBeam):
         self.beam = beam
-        m = beam.n_modes
+        self._m = m = beam.n_modes
         self.t = 0.0
-        self.sensor_x = sensor_x
-        self._reading: tuple[float, float, float] | None = None  # at sensor_x, this state
-        self._q = self._q_rate = self._q_acc = (0.0,) * m
         self._no_load = (0.0,) * m
-        self._dt: float | None = None  # step size of the transition below
+        self._X = np.zeros(3 * m)
+        self._at_q, self._at_q_rate = np.empty(3), np.empty(2)
+        self._dt: float | None = None  # step size of the transition matrices below
         self._T = np.zeros((3 * m, 3 * m))
         self._B = np.zeros((3 * m, m))
-        # Per mode k: its rows of T (q, q', q'' against q_k, q_k', q_k'') and of B.
-        self._rows: list[tuple[float, ...]] = []
-        self._shape_cache: dict[float, tuple[list[float], list[float], list[float]]] = {}
+        self._shape_cache: dict[float, tuple] = {}
         self._set_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
-        self._shapes_at = getattr(beam, "point_shapes", None) or self._listed_shapes
+        self._shape_lists = getattr(beam, "point_shapes", None) or self._listed_shapes
 
     # -- state ---------------------------------------------------------------------
     @property
     def q(self) -> np.ndarray:
-        return np.array(self._q)
+        return self._X[0 * self._m:1 * self._m].copy()
 
     @q.setter
     def q(self, value) -> None:
-        self._q = _floats(value)
-        self._reading = None
+        self._set_part(0, value)
 
     @property
     def q_rate(self) -> np.ndarray:
-        return np.array(self._q_rate)
+        return self._X[1 * self._m:2 * self._m].copy()
 
     @q_rate.setter
     def q_rate(self, value) -> None:
-        self._q_rate = _floats(value)
-        self._reading = None
+        self._set_part(1, value)
 
     @property
     def q_acc(self) -> np.ndarray:
-        return np.array(self._q_acc)
+        return self._X[2 * self._m:3 * self._m].copy()
 
     @q_acc.setter
     def q_acc(self, value) -> None:
-        self._q_acc = _floats(value)
-        self._reading = None
+        self._set_part(2, value)
+
+    def _set_part(self, i: int, value) -> None:
+        m = self._m
+        X = self._X.copy()
+        X[i * m:(i + 1) * m] = value
+        self._X = X
 
     def get_state(self) -> dict:
-        return {"t": self.t, "q": self._q, "q_rate": self._q_rate, "q_acc": self._q_acc}
+        return {"t": self.t, "x": self._X}  # never changed in place: shared, not copied
 
     def set_state(self, state: dict) -> None:
         self.t = float(state["t"])
-        self._q = _floats(state["q"])
-        self._q_rate = _floats(state["q_rate"])
-        self._q_acc = _floats(state["q_acc"])
-        self._reading = None
+        if "x" in state:
+            self._X = np.asarray(state["x"], dtype=float)
+        else:
+            self._X = np.concatenate([np.asarray(state[k], dtype=float)
+                                      for k in ("q", "q_rate", "q_acc")])
 
     # -- shapes --------------------------------------------------------------------
     def _listed_shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
         phi, dphi, ddphi = self.beam.shapes(x)
         return phi.tolist(), dphi.tolist(), ddphi.tolist()
 
-    def _shapes(self, x: float) -> tuple[list[float], list[float], list[float]]:
-        """``phi_k``, ``phi_k'``, ``phi_k''`` at ``x`` as lists, kept for reuse.
+    def _shapes(self, x: float) -> tuple:
+        """``S = [phi_k; phi_k'; phi_k'']`` at ``x`` (a (3, m) array), ``S[:2]``, and
+        ``phi_k`` and ``phi_k'`` as lists, kept for reuse (and never changed).
 
         A step's load and the kinematics handed back are at the same contact
         point, as are the iterations of an implicit master's step, and the sensor
-        never moves: each shape is evaluated once.
+        never moves: each shape is evaluated once. (The per-step paths look the
+        cache up themselves and call :meth:`_new_shapes` on a miss.)
         """
-        S = self._shape_cache.get(x)
-        if S is None:
-            if len(self._shape_cache) > 64:
-                self._shape_cache.clear()
-            S = self._shape_cache[x] = self._shapes_at(x)
-        return S
+        return self._shape_cache.get(x) or self._new_shapes(x)
+
+    def _new_shapes(self, x: float) -> tuple:
+        # Room for the points of a step of many contacts and of its iterations.
+        if len(self._shape_cache) > 64:
+            self._shape_cache.clear()
+        phi, dphi, ddphi = self._shape_lists(x)
+        S = np.array((phi, dphi, ddphi))
+        entry = self._shape_cache[x] = (S, S[:2], phi, dphi)
+        return entry
 
     def _set_shapes(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``[phi_k; phi_k'; phi_k'']`` at the K positions ``x`` as one (3K, m) array
@@ -258,28 +265,23 @@ class BridgeModes:
         return shapes
 
     # -- loads ---------------------------------------------------------------------
-    def _add_load(self, Q: list[float] | None, x: float, Fz: float, My: float) -> list[float]:
-        """``Q`` plus one contact's ``-(Fz phi_k(x) + My phi_k'(x))``."""
-        phi, dphi, _ = self._shapes(x)
-        if Q is None:
-            return [-(Fz * p + My * d) for p, d in zip(phi, dphi, strict=True)]
-        return [Qk - (Fz * p + My * d) for Qk, p, d in zip(Q, phi, dphi, strict=True)]
-
     def _contact_load(self, contacts) -> list[float] | None:
         """The generalized force of :class:`ContactLoad` objects; None if none is loaded."""
-        Q = None
-        for c in contacts:
-            if c.Fz != 0.0 or c.My != 0.0:
-                Q = self._add_load(Q, c.x, c.Fz, c.My)
-        return Q
+        return self._flat_load([v for c in contacts for v in (c.x, c.v, c.Fz, c.My)])
 
     def _flat_load(self, loads) -> list[float] | None:
-        """The generalized force of the flat loads ``[x_1, v_1, Fz_1, My_1, x_2, ..]``."""
+        """The generalized force of the flat loads ``[x_1, v_1, Fz_1, My_1, x_2, ..]``
+        (None if none is loaded): from zero, each loaded contact's
+        ``Fz phi_k(x) + My phi_k'(x)`` taken off in turn, numpy's bits in floats."""
         Q = None
+        cache = self._shape_cache
         for j in range(0, len(loads), 4):
             Fz, My = loads[j + 2], loads[j + 3]
             if Fz != 0.0 or My != 0.0:
-                Q = self._add_load(Q, loads[j], Fz, My)
+                x = loads[j]
+                _, _, phi, dphi = cache.get(x) or self._new_shapes(x)
+                Q = [Qk - (Fz * p + My * d)
+                     for Qk, p, d in zip(Q or self._no_load, phi, dphi, strict=True)]
         return Q
 
     def load(self, contacts) -> np.ndarray:
@@ -295,10 +297,9 @@ class BridgeModes:
     def initialize(self, contacts=()) -> None:
         """At rest and undeformed, with the accelerations the initial loads give."""
         if isinstance(contacts, ContactSet):
-            Q = self.load(contacts).tolist()
+            self._start(self.load(contacts).tolist())
         else:
-            Q = self._contact_load(contacts)
-        self._start(Q)
+            self._start(self._contact_load(contacts))
 
     def initialize_flat(self, loads) -> None:
         """:meth:`initialize` under the flat loads of :meth:`step_flat`."""
@@ -306,13 +307,9 @@ class BridgeModes:
 
     def _start(self, Q: list[float] | None) -> None:
         self.t = 0.0
-        self._reading = None
-        self._q = self._q_rate = self._no_load
-        if Q is None:
-            self._q_acc = self._no_load
-        else:
-            self._q_acc = tuple(Qk / M for Qk, M in zip(Q, self.beam.modal_mass.tolist(),
-                                                        strict=True))
+        acc = [Qk / M for Qk, M in zip(Q or self._no_load, self.beam.modal_mass.tolist(),
+                                       strict=True)]
+        self._X = np.array([*self._no_load, *self._no_load, *acc])
 
     def _transition(self, dt: float) -> None:
         """The Newmark step (MODEL.md section 6) of the decoupled modes as
@@ -321,7 +318,7 @@ class BridgeModes:
         Solved for the increment ``dq = q_{n+1} - q_n``,
         ``k_eff dq = Q - K q + (a1 M - c1 C) q' + (a2 M - c2 C) q''``, and the rates
         from ``dq`` as in ``Newmark.rates``: free of the cancellation that
-        ``q_{n+1} - q_n`` would suffer. Twelve numbers per mode then replace a dozen
+        ``q_{n+1} - q_n`` would suffer. Two small products then replace a dozen
         array operations per step.
         """
         nm = Newmark(dt)
@@ -344,78 +341,94 @@ class BridgeModes:
         dq = 1.0 / k_eff
         for i, row in enumerate((dq, *nm.rates(dq, zero, zero, zero))):
             self._B[i * m + d, d] = row
-        T, B = self._T.tolist(), self._B.tolist()
-        self._rows = [tuple(T[i * m + k][j * m + k] for i in range(3) for j in range(3))
-                      + tuple(B[i * m + k][k] for i in range(3)) for k in range(m)]
+        self._B_rows = self._B.sum(axis=1).tolist()
         self._dt = dt
 
     def _advance(self, dt: float, Q) -> None:
-        """One step under the step-end generalized force ``Q`` (m floats), reading the
-        sensor on the way."""
+        """One step under the step-end generalized force ``Q`` (None: no load)."""
         if dt != self._dt:
             self._transition(dt)
-        watched = self._no_load if self.sensor_x is None else self._shapes(self.sensor_x)[0]
-        q1, v1, a1 = [], [], []
-        w = w_rate = w_acc = 0.0
-        for (t00, t01, t02, t10, t11, t12, t20, t21, t22, b0, b1, b2), q, v, a, Qk, p in zip(
-                self._rows, self._q, self._q_rate, self._q_acc, Q, watched, strict=True):
-            q_next = t00 * q + t01 * v + t02 * a + b0 * Qk
-            v_next = t10 * q + t11 * v + t12 * a + b1 * Qk
-            a_next = t20 * q + t21 * v + t22 * a + b2 * Qk
-            q1.append(q_next)
-            v1.append(v_next)
-            a1.append(a_next)
-            w += p * q_next
-            w_rate += p * v_next
-            w_acc += p * a_next
-        self._q, self._q_rate, self._q_acc = tuple(q1), tuple(v1), tuple(a1)
-        self._reading = None if self.sensor_x is None else (w, w_rate, w_acc)
+        X = self._T.dot(self._X)
+        if Q is not None:
+            X += self._B.dot(Q)
+        self._X = X
         self.t += dt
 
     def step(self, dt: float, contacts) -> None:
         """One step under the step-end loads (a list of :class:`ContactLoad` or a
         :class:`ContactSet`)."""
-        if not isinstance(contacts, ContactSet):
-            self._advance(dt, self._contact_load(contacts) or self._no_load)
-            return
-        if dt != self._dt:
-            self._transition(dt)
-        m = self.beam.n_modes
-        x = np.array(self._q + self._q_rate + self._q_acc)
-        x = (self._T @ x + self._B @ self.load(contacts)).tolist()
-        self._q, self._q_rate, self._q_acc = tuple(x[:m]), tuple(x[m:2 * m]), tuple(x[2 * m:])
-        self._reading = None
-        self.t += dt
+        if isinstance(contacts, ContactSet):
+            self._advance(dt, self.load(contacts))
+        else:
+            self._advance(dt, self._contact_load(contacts))
 
     def step_flat(self, dt: float, loads) -> None:
         """:meth:`step` under the loads of K contacts as one flat sequence
         ``[x_1, v_1, Fz_1, My_1, x_2, ...]`` (the Bridge FMU's inputs, in its order)."""
-        self._advance(dt, self._flat_load(loads) or self._no_load)
+        self._advance(dt, self._flat_load(loads))
+
+    def respond(self, dt: float | None, loads, sensor_x: float | None) -> list[float]:
+        """:meth:`step_flat` (unless ``dt`` is None), then ``w``, ``slope``, ``w_rate``,
+        ``slope_rate`` at each contact of the flat loads, one contact after the other,
+        and (``sensor_x`` given) the deflection, velocity and acceleration at the fixed
+        point ``sensor_x``: the Bridge FMU's doStep, its inputs in and its outputs out.
+
+        :meth:`kinematics` and :meth:`sensor` are this, which is one body rather than
+        calls to them: a Python call costs about what the arithmetic of a few modes
+        does.
+        """
+        cache, new = self._shape_cache, self._new_shapes
+        if dt is not None:
+            Q = None  # _flat_load, inline: one call less per step
+            for j in range(0, len(loads), 4):
+                Fz, My = loads[j + 2], loads[j + 3]
+                if Fz != 0.0 or My != 0.0:
+                    x = loads[j]
+                    _, _, phi, dphi = cache.get(x) or new(x)
+                    Q = [Qk - (Fz * p + My * d)
+                         for Qk, p, d in zip(Q or self._no_load, phi, dphi, strict=True)]
+            if dt != self._dt:
+                self._transition(dt)
+            values = self._T.dot(self._X).tolist()
+            if Q is not None:
+                # + B Q: B has one number per row, so B Q is those numbers times Q.
+                values = [v + b * Qk for v, b, Qk in zip(values, self._B_rows, Q * 3,
+                                                         strict=True)]
+            self._X = X = np.array(values)
+            self.t += dt
+        else:
+            X = self._X
+            values = None
+        m = self._m
+        q, q_rate = X[:m], X[m:2 * m]
+        at_q, at_q_rate = self._at_q, self._at_q_rate  # the products' outputs, reused
+        out: list[float] = []
+        for j in range(0, len(loads), 4):
+            x = loads[j]
+            S, first, _, _ = cache.get(x) or new(x)
+            w, slope, curvature = S.dot(q, at_q).tolist()
+            w_q_rate, slope_q_rate = first.dot(q_rate, at_q_rate).tolist()
+            # The rates with their convective parts v w' and v w''.
+            speed = loads[j + 1]
+            out += (w, slope, w_q_rate + speed * slope, slope_q_rate + speed * curvature)
+        if sensor_x is not None:
+            phi = (cache.get(sensor_x) or new(sensor_x))[2]
+            values = values or X.tolist()
+            # The sums in turn, as numpy's dot (OpenBLAS) takes them up to 15 terms: the
+            # same bits for the usual few modes, within an ulp beyond.
+            w = w_rate = w_acc = 0.0
+            for p, q_k, v_k, a_k in zip(phi, values[:m], values[m:2 * m], values[2 * m:],
+                                        strict=True):
+                w += p * q_k
+                w_rate += p * v_k
+                w_acc += p * a_k
+            out += (w, w_rate, w_acc)
+        return out
 
     # -- kinematics ----------------------------------------------------------------
     def kinematics(self, x: float, speed: float) -> PointKinematics:
         """``ModalBeam.point_kinematics`` at the current state, with cached shapes."""
-        return PointKinematics(*self._point(x, speed))
-
-    def kinematics_flat(self, loads) -> list[float]:
-        """``w``, ``slope``, ``w_rate``, ``slope_rate`` at each contact of the flat loads
-        of :meth:`step_flat`, one contact after the other: the Bridge FMU's outputs."""
-        out: list[float] = []
-        for j in range(0, len(loads), 4):
-            out += self._point(loads[j], loads[j + 1])
-        return out
-
-    def _point(self, x: float, speed: float) -> tuple[float, float, float, float]:
-        phi, dphi, ddphi = self._shapes(x)
-        w = slope = curvature = w_q_rate = slope_q_rate = 0.0
-        for p, d, dd, q, v in zip(phi, dphi, ddphi, self._q, self._q_rate, strict=True):
-            w += p * q
-            slope += d * q
-            curvature += dd * q
-            w_q_rate += p * v
-            slope_q_rate += d * v
-        # The rates with their convective parts v w' and v w''.
-        return w, slope, w_q_rate + speed * slope, slope_q_rate + speed * curvature
+        return PointKinematics(*self.respond(None, (x, speed, 0.0, 0.0), None))
 
     def contact_kinematics(self, contacts: ContactSet) -> list[float]:
         """``kinematics`` of every contact of the set, as one list by rows: the K
@@ -425,8 +438,9 @@ class BridgeModes:
         x, v = contacts.values[:2]
         shapes, first = self._set_shapes(x)
         n = len(x)
-        at_q = (shapes @ np.array(self._q)).tolist()  # w, slope and curvature of every contact
-        rates = (first @ np.array(self._q_rate)).tolist()  # phi q' and phi' q' of every contact
+        X, m = self._X, self._m
+        at_q = shapes.dot(X[:m]).tolist()  # w, slope and curvature of every contact
+        rates = first.dot(X[m:2 * m]).tolist()  # phi q' and phi' q' of every contact
         speeds = v.tolist() * 2
         # The rates with their convective parts v w' and v w''.
         return at_q[:2 * n] + [r + u * s for r, u, s in zip(rates, speeds, at_q[n:],
@@ -434,19 +448,5 @@ class BridgeModes:
 
     def sensor(self, x: float) -> tuple[float, float, float]:
         """Deflection, velocity and acceleration at the fixed point ``x``."""
-        if x == self.sensor_x and self._reading is not None:
-            return self._reading
-        w = v = a = 0.0
-        for p, qk, vk, ak in zip(self._shapes(x)[0], self._q, self._q_rate, self._q_acc,
-                                 strict=True):
-            w += p * qk
-            v += p * vk
-            a += p * ak
-        return w, v, a
-
-
-def _floats(values) -> tuple[float, ...]:
-    """Modal coordinates as the state's tuple of Python floats."""
-    if type(values) is tuple:
-        return values
-    return tuple(np.asarray(values, dtype=float).reshape(-1).tolist())
+        w, w_rate, w_acc = self.respond(None, (), x)
+        return w, w_rate, w_acc

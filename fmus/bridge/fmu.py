@@ -21,12 +21,13 @@ from .beams import make_beam, sensor_position
 N_CONTACTS = int(build_config.N_CONTACTS)
 MODEL_IDENTIFIER = str(build_config.MODEL_IDENTIFIER)
 # From this many contacts on, the products over all contacts at once (ContactSet) beat
-# the loop over each in Python floats: measured a step and the kinematics at 82 against
-# 83 us with eight contacts, all moving and loaded, and 79 against 47 us with four (with
-# one of them loaded the loop wins up to sixteen and beyond). In the loop a contact that
-# carries nothing adds nothing to the load: below this, Bridge_K<K>.fmu with one loaded
-# contact is Bridge.fmu bit for bit.
-VECTORIZED_FROM = 8
+# those of each contact in turn (BridgeModes.respond): measured a step and the
+# kinematics at 76 against 86 us with six contacts, all moving and loaded, 75 against
+# 75 with five and 75 against 62 with four (with one of them loaded, contact by contact
+# wins up to twelve and beyond). Contact by contact, one that carries nothing adds
+# nothing to the load: below this, Bridge_K<K>.fmu with one loaded contact is
+# Bridge.fmu bit for bit.
+VECTORIZED_FROM = 6
 
 # Start values: MODEL.md section 10 (the paper's bridge). sensor.x < 0 means
 # midspan, whatever the length: a user who changes only `length` keeps the
@@ -104,38 +105,31 @@ class BridgeSlave(CosimSlave):
     def _build(self, p: dict[str, Any], resources: dict[str, Any] | None) -> dict[str, Any]:
         beam, data = make_beam(p, resources)
         self.sensor_x = sensor_position(p)
-        self.modes = BridgeModes(beam, self.sensor_x)
+        self.modes = BridgeModes(beam)
         return data
 
     def _contacts(self, inputs: list) -> ContactSet:
         # INPUTS holds x, v, Fz, My of each contact in turn; ContactSet has them by row.
         return ContactSet(np.reshape(inputs, (N_CONTACTS, 4)).T)
 
-    def _outputs(self, inputs: list) -> list:
-        modes = self.modes
-        if N_CONTACTS >= VECTORIZED_FROM:
-            by_row = modes.contact_kinematics(self._contacts(inputs))
-            out = [by_row[i] for i in _OUTPUT_ROWS]
-        else:
-            out = modes.kinematics_flat(inputs)
-        out += modes.sensor(self.sensor_x)
-        return out
+    def _vector_outputs(self, inputs: list) -> list:
+        by_row = self.modes.contact_kinematics(self._contacts(inputs))
+        return [by_row[i] for i in _OUTPUT_ROWS] + list(self.modes.sensor(self.sensor_x))
 
     def _initialize(self, inputs: list) -> list:
         # At rest and undeformed, with the accelerations the initial loads give
         # (MODEL.md sections 7 and 8: the master sets them before this call).
-        if N_CONTACTS >= VECTORIZED_FROM:
-            self.modes.initialize(self._contacts(inputs))
-        else:
+        if N_CONTACTS < VECTORIZED_FROM:
             self.modes.initialize_flat(inputs)
-        return self._outputs(inputs)
+            return self.modes.respond(None, inputs, self.sensor_x)
+        self.modes.initialize(self._contacts(inputs))
+        return self._vector_outputs(inputs)
 
     def _step(self, t: float, dt: float, inputs: list) -> list:
-        if N_CONTACTS >= VECTORIZED_FROM:
-            self.modes.step(dt, self._contacts(inputs))
-        else:
-            self.modes.step_flat(dt, inputs)
-        return self._outputs(inputs)
+        if N_CONTACTS < VECTORIZED_FROM:
+            return self.modes.respond(dt, inputs, self.sensor_x)
+        self.modes.step(dt, self._contacts(inputs))
+        return self._vector_outputs(inputs)
 
     def _physics_state(self) -> dict[str, Any]:
         return self.modes.get_state()

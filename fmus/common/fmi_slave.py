@@ -47,6 +47,7 @@ from __future__ import annotations
 import _thread
 import math
 import os
+from math import isfinite
 from typing import Any, ClassVar
 from xml.etree import ElementTree
 from xml.etree.ElementTree import Element, SubElement
@@ -150,6 +151,7 @@ class CosimSlave(Fmi2Slave):
         self._output_slice = slice(n_par + n_in, len(self._table))
         self._input_names = tuple(v.name for v in self._table[self._input_slice])
         self._output_names = tuple(v.name for v in self._table[self._output_slice])
+        self._n_outputs = len(self._output_names)
         self._values: list[Any] = [
             v.start if v.start is not None else (0 if v.type == "Integer" else 0.0)
             for v in self._table
@@ -160,6 +162,12 @@ class CosimSlave(Fmi2Slave):
                                       if self._table[i].type == "Real")
         self._output_vrs = frozenset(range(len(self._table))[self._output_slice])
         self._reals = self._types["Real"]
+        # All the inputs, or all the outputs, in order (what a master sets and gets every
+        # step): one slice when all are Real.
+        every = range(len(self._table))
+        inputs, outputs = every[self._input_slice], every[self._output_slice]
+        self._all_inputs = list(inputs) if self._reals.issuperset(inputs) else None
+        self._all_outputs = list(outputs) if self._reals.issuperset(outputs) else None
         self._n_parameters = n_par
         for vr, row in enumerate(self._table):
             self.register_variable(self._fmi_variable(vr, row), nested=False)
@@ -304,9 +312,12 @@ class CosimSlave(Fmi2Slave):
     # The runtime calls these with lists; they replace pythonfmu's per-variable
     # getter loop (type checks once per call, no exception ever escapes).
     def get_real(self, vrs):
-        if self._mode != INITIALIZATION and self._reals.issuperset(vrs):  # every step
-            values = self._values
-            return [values[vr] for vr in vrs]
+        if self._mode != INITIALIZATION:  # every step
+            if vrs == self._all_outputs:
+                return self._values[self._output_slice]
+            if self._reals.issuperset(vrs):
+                values = self._values
+                return [values[vr] for vr in vrs]
         return self._getter("Real", "fmi2GetReal", vrs)
 
     def get_integer(self, vrs):
@@ -320,7 +331,11 @@ class CosimSlave(Fmi2Slave):
         return [False] * len(vrs)
 
     def set_real(self, vrs, values):
-        if self._real_inputs.issuperset(vrs):  # every step: inputs only, always allowed
+        if vrs == self._all_inputs:  # every step: inputs are always allowed
+            self._values[self._input_slice] = values
+            self._stale = True
+            return
+        if self._real_inputs.issuperset(vrs):
             stored = self._values
             for vr, value in zip(vrs, values):  # noqa: B905 - the runtime passes equal lengths
                 stored[vr] = value
@@ -408,7 +423,7 @@ class CosimSlave(Fmi2Slave):
         if self._mode != STEPPING:
             return self._refuse(current_time)
         try:
-            if not (step_size > 0.0 and math.isfinite(step_size)):
+            if not (step_size > 0.0 and isfinite(step_size)):
                 raise _Refused(f"communication step size {step_size!r} is not positive")
             if abs(current_time - self._time) > TIME_TOLERANCE * max(1.0, abs(self._time)):
                 raise _Refused(
@@ -416,10 +431,15 @@ class CosimSlave(Fmi2Slave):
                     f"t = {self._time:.12g} s (restore a state to step again)"
                 )
             end = current_time + step_size
-            inputs = self._values[self._input_slice]
-            if not math.isfinite(sum(inputs)):  # one test for the common, all-finite case
+            values = self._values
+            inputs = values[self._input_slice]
+            if not isfinite(sum(inputs)):  # one test for the common, all-finite case
                 self._checked_inputs(f"doStep at t = {end:.9g} s")
-            self._write_outputs(self._step(current_time, step_size, inputs), end)
+            outputs = self._step(current_time, step_size, inputs)
+            if len(outputs) == self._n_outputs and isfinite(sum(outputs)):
+                values[self._output_slice] = outputs
+            else:
+                self._write_outputs(outputs, end)
             self._time = end
             return True
         except ConvergenceError as exc:
