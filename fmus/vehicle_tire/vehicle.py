@@ -19,6 +19,9 @@ from .quarter_car import QuarterCar
 from .road import RoadProfile
 from .wheel import WheelSolver
 
+# Steps whose road under the footprint is sampled at once (about 1 MB at 250 springs).
+STEPS_AHEAD = 256
+
 DIRECTIONS = {"left-to-right": 1, "right-to-left": -1}  # MODEL.md section 12
 
 
@@ -59,6 +62,11 @@ class Footprint:
         self._ends = (float(contact.xi[0]), float(contact.xi[-1]))
         self.single = n == 1  # one spring: point() serves it
         self._sampled: tuple[tuple[float, float], np.ndarray] | None = None
+        # Roughness sampled ahead for the centres of the coming steps (sample_ahead):
+        # row m of the block for the centre that _ahead maps to m.
+        self._ahead: dict[float, int] = {}
+        self._ahead_velocity = 0.0
+        self._block = np.empty((0, 2, n))
         self._sampled_point: tuple[tuple[float, float], tuple[float, float]] | None = None
         # The bridge's patch a + b xi as columns (a, a') and (b, b'): heights and their
         # rates are rows of one (2, n) array, each operation doing both.
@@ -79,6 +87,9 @@ class Footprint:
         """:meth:`roughness` as the rows of one read-only (2, n) array."""
         if self.road is None:
             return self._flat
+        m = self._ahead.get(x_c)
+        if m is not None and velocity == self._ahead_velocity:
+            return self._block[m]
         # An implicit master repeats each step at the same position: sample once.
         key = (x_c, velocity)
         if self._sampled is not None and self._sampled[0] == key:
@@ -88,6 +99,27 @@ class Footprint:
         rough.setflags(write=False)
         self._sampled = (key, rough)
         return rough
+
+    def knows(self, x_c: float, velocity: float) -> bool:
+        """Whether the roughness at centre ``x_c`` is sampled ahead already."""
+        return x_c in self._ahead and velocity == self._ahead_velocity
+
+    def sample_ahead(self, centres: np.ndarray, velocity: float) -> None:
+        """Sample the roughness under the springs for each of the coming steps' contact
+        centres ``centres`` at once (:meth:`roughness` of each, the same arithmetic on a
+        (steps, n) array): the centre moves by a known amount each step, and one
+        sampling of a block costs a step about what one footprint's sampling did."""
+        if self.road is None:
+            return
+        r, slope = self.road.sample(centres[:, None] + self.contact.xi,
+                                    1 if velocity > 0 else -1)
+        block = np.empty((centres.size, 2, self.contact.n))
+        block[:, 0] = r
+        np.multiply(slope, velocity, out=block[:, 1])
+        block.setflags(write=False)
+        self._block = block
+        self._ahead = {x: m for m, x in enumerate(centres.tolist())}
+        self._ahead_velocity = velocity
 
     def point(self, x_c: float, velocity: float,
               bridge: BridgeKinematics) -> tuple[float, float, np.ndarray]:
@@ -349,7 +381,12 @@ class VehicleTire:
             h, h_rate, on = self.footprint.point(x_new, self.velocity, bridge)
             road = self.contact.prepare_point(h, h_rate)
         else:
-            h, h_rate, on = self.footprint.heights(x_new, self.velocity, bridge)
+            footprint = self.footprint
+            if footprint.road is not None and not footprint.knows(x_new, self.velocity):
+                # The centres of this and the coming steps, as x_new is computed.
+                ahead = t0 + np.arange(k + 1, k + 1 + STEPS_AHEAD) * dt
+                footprint.sample_ahead(self.x_start + self.velocity * ahead, self.velocity)
+            h, h_rate, on = footprint.heights(x_new, self.velocity, bridge)
             road = self.contact.prepare(h, h_rate)
         (un0, un1), (vn0, vn1), (an0, an1) = self.u.tolist(), self.v.tolist(), self.a.tolist()
         # Newmark history: step-end v = c0 u + hv, a = a0 u + ha (common/newmark.py).
