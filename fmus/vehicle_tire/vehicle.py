@@ -178,6 +178,14 @@ class Footprint:
         return total, float(on_load.dot(self.contact.xi))
 
 
+def _state_array(values) -> np.ndarray:
+    """A saved ``u``, ``v`` or ``a``: kept if read-only (a state of this physics, never
+    changed), else copied (a caller's array, or deserialized values)."""
+    if isinstance(values, np.ndarray) and not values.flags.writeable:
+        return values
+    return np.array(values, dtype=float)
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a.flags.writeable = False
     return a
@@ -253,9 +261,10 @@ class VehicleTire:
         return {
             "t": self.t,
             "clock": self._clock,
-            "u": self.u.copy(),
-            "v": self.v.copy(),
-            "a": self.a.copy(),
+            # Read-only after each step (step() makes them so): shared, not copied.
+            "u": self.u if not self.u.flags.writeable else self.u.copy(),
+            "v": self.v if not self.v.flags.writeable else self.v.copy(),
+            "a": self.a if not self.a.flags.writeable else self.a.copy(),
             "bridge": (b.w, b.slope, b.w_rate, b.slope_rate),
             "outputs": self.outputs,  # never mutated once made: shared, not copied
         }
@@ -264,9 +273,7 @@ class VehicleTire:
         self.t = float(state["t"])
         t0, dt, k = state.get("clock", (self.t, None, 0))
         self._clock = (float(t0), None if dt is None else float(dt), int(k))
-        self.u = np.array(state["u"], dtype=float)
-        self.v = np.array(state["v"], dtype=float)
-        self.a = np.array(state["a"], dtype=float)
+        self.u, self.v, self.a = (_state_array(state[k]) for k in ("u", "v", "a"))
         self.bridge = BridgeKinematics(*state["bridge"])
         outputs = state.get("outputs")
         if outputs is None:
@@ -411,6 +418,7 @@ class VehicleTire:
                           c0 * (u1 - un1) + c1 * vn1 + c2 * an1,
                           a0 * (u0 - un0) - a1 * vn0 - a2 * an0,
                           a0 * (u1 - un1) - a1 * vn1 - a2 * an1))
+        state.setflags(write=False)
         self.u, self.v, self.a = state[:2], state[2:4], state[4:]
         self.bridge = bridge
         self.outputs = self._outputs(forces, on)
