@@ -349,10 +349,11 @@ class ContactModel:
                 np.multiply(on, kn * a + cn * a_rate, out=cz)
                 Fz_i += cz
                 Fz_i += const
-            pushing = kz > u_t - shift
-            pushing &= Fz_i > 0.0
-            Fz_i *= pushing
-            kz[:] = pushing
+            # Pushing = touching and not pulled, as 0/1 straight into the buffers.
+            np.greater(kz, u_t - shift, out=kz)
+            np.greater(Fz_i, 0.0, out=cz)
+            kz *= cz
+            Fz_i *= kz
             return True
         if full:
             np.multiply(self.xi, b_rate, out=cz)

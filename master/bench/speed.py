@@ -24,16 +24,17 @@ from cbv_cosim.scenario import Scenario
 from cbv_cosim.solvers.cosim.accelerations import IQNILS
 from cbv_cosim.solvers.monolithic import solve_monolithic
 
-# Before the work on speed (the same commands on the code of that time, alternated
-# with the reference workload, medians): microseconds.
+# Before the work on speed: the same measurements on the code of that time (commit
+# 8e5eb6d), in microseconds, the mean of two runs on a quiet machine, each with the
+# reference workload timed between its figures.
 BEFORE = {
-    "reference": 0.0,
-    "monolithic PT1": 0.0,
-    "monolithic NSST smooth": 0.0,
-    "implicit PT1": 0.0,
-    "IQN-ILS update": 0.0,
-    "vehicle RNMST 250 springs": 0.0,
-    "bridge 5 modes": 0.0,
+    "reference": 10.48,
+    "monolithic PT1": 562.1,
+    "monolithic NSST smooth": 378.7,
+    "implicit PT1": 1289.1,
+    "IQN-ILS update": 46.7,
+    "vehicle RNMST 250 springs": 178.3,
+    "bridge 5 modes": 104.2,
 }
 # The targets: at most this fraction of the earlier figure (the absolute
 # targets over the figures it measured them against), and the absolute targets.
