@@ -9,8 +9,9 @@ the master's loop does not branch on which one it is.
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg.lapack import dgels as _dgels
 from scipy.linalg.lapack import dgeqrf as _dgeqrf
+from scipy.linalg.lapack import dormqr as _dormqr
+from scipy.linalg.lapack import dtrtrs as _dtrtrs
 
 
 class Acceleration:
@@ -79,14 +80,14 @@ class IQNILS(Acceleration):
         self.reuse = reuse
         self.initial_relaxation = initial_relaxation
         self.qr_filter = qr_filter
-        # Column i of V and W as row i of one buffer, [V_i | W_i], newest first: no
-        # least-squares solve uses more than len(x) columns, so no more are kept, and a
-        # new one is written in place (cheaper than building matrices from lists).
-        self._VW = np.empty((0, 0))
+        # The columns of V and W, newest first, in two preallocated column-major buffers
+        # (the layout LAPACK and BLAS take as they are): no least-squares solve uses more
+        # than len(x) columns, so no more are kept, and a new one is written in place.
+        self._V = self._W = np.empty((0, 0), order="F")
         self._count = 0  # columns held
         self._new = 0  # of which made in this step
         self._window: list[int] = []  # columns each of the last `reuse` steps made
-        self._last: np.ndarray | None = None  # [r, x_tilde] of the last call
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
         self._rank = 1 << 30  # columns the last least-squares solve kept
 
     def start_step(self) -> None:
@@ -96,44 +97,45 @@ class IQNILS(Acceleration):
     def next_iterate(self, x, x_tilde, scale):
         r = x_tilde - x
         n = r.size
-        VW = self._VW
-        if VW.shape[1] != 2 * n:
-            VW = self._VW = np.empty((n, 2 * n))
+        V, W = self._V, self._W
+        if V.shape[0] != n:
+            V = self._V = np.empty((n, n), order="F")
+            W = self._W = np.empty((n, n), order="F")
             self._count = 0
-        last = np.concatenate((r, x_tilde))
         if self._last is not None:
+            r_prev, xt_prev = self._last
             c = min(self._count, n - 1)
             if c:
-                VW[1:c + 1] = VW[:c]
-            np.subtract(last, self._last, out=VW[0])
+                V[:, 1:c + 1] = V[:, :c]
+                W[:, 1:c + 1] = W[:, :c]
+            np.subtract(r, r_prev, out=V[:, 0])
+            np.subtract(x_tilde, xt_prev, out=W[:, 0])
             self._count = c + 1
             self._new += 1
-        self._last = last
+        self._last = (r, x_tilde)
         # The coupling data may have fewer independent directions than components (a
         # contact's position and speed do not iterate): start from one column more
         # than the last solve could use, the QR filter below trims the rest.
         k = min(self._count, self._rank + 1)
         if k == 0:
             return x + self.initial_relaxation * r
-        # Least squares in scaled units (the coupling data mix metres, radians and rates)
-        # for -alpha: argmin |V alpha + r| = -argmin |V alpha - r|.
-        alpha = self._least_squares((VW[:k, :n] / scale).T, r / scale)
+        # Least squares in scaled units: the coupling data mix metres, radians and rates.
+        alpha = self._least_squares(V[:, :k] / scale[:, None], -r / scale)
         if alpha is None:
             return x + self.initial_relaxation * r
         self._rank = alpha.size
-        return x_tilde - VW[:alpha.size, n:].T.dot(alpha)
+        return x_tilde + W[:, :alpha.size] @ alpha
 
     def _least_squares(self, V: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """``argmin |V[:, :k] alpha - b|`` for the most columns ``k`` (newest first) that
         pass the QR filter, or None if not even the newest does.
 
         QR filter: the oldest of nearly dependent columns goes, as preCICE's QR1 filter
-        does, rather than let round-off set the step. The factors of the leading ``k``
-        columns are those of ``V[:, :k]``, so one Householder QR gives the diagonal the
-        filter reads; ``dgels`` then solves with the ``k`` kept (its own QR of them, the
-        same arithmetic). LAPACK directly: at this size the numpy wrappers cost ten times
-        the solve."""
-        qr, _, _, info = _dgeqrf(V)
+        does, rather than let round-off set the step. One Householder QR serves every
+        ``k``: the factors of the leading ``k`` columns are those of ``V[:, :k]``, and the
+        reflectors past ``k`` leave the first ``k`` entries of ``Q^T b`` alone (LAPACK
+        directly: at this size the numpy wrappers cost ten times the solve)."""
+        qr, tau, _, info = _dgeqrf(V)
         if info != 0:
             return None
         diag = [abs(d) for d in qr.diagonal().tolist()]
@@ -142,8 +144,11 @@ class IQNILS(Acceleration):
             k -= 1
         if k == 0:
             return None
-        _, alpha, info = _dgels(V[:, :k], b)
-        return alpha[:k] if info == 0 else None
+        qtb, _, info = _dormqr("L", "T", qr, tau, b[:, None], max(1, V.shape[1]))
+        if info != 0:
+            return None
+        alpha, info = _dtrtrs(qr[:k, :k], qtb[:k, 0])
+        return alpha if info == 0 else None
 
     def end_step(self) -> None:
         if self.reuse > 0 and self._new:
