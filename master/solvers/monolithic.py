@@ -288,6 +288,7 @@ class MonolithicStepper(Stepper):
         self._Bx[0, 0] = self._Bx[4, 1 + m] = 1.0
         self._H = self.nm.history_coefficients()
         self._Rates = self.nm.rates_coefficients()
+        self._predict = np.array((1.0, self.dt, 0.5 * self.dt * self.dt))
         self.data = None
         first = self.points[0].contact
         self.spring_forces = np.zeros((scenario.n_steps + 1, first.n))
@@ -332,9 +333,13 @@ class MonolithicStepper(Stepper):
             data = self._exact_setup(t)
             coupled = [d[-1] for d in data]
             x_cs = [d[1] for d in data]
-        hv, ha = self._H.dot(np.array((U, V, Acc)))
+        state = np.array((U, V, Acc))
+        hv, ha = self._H.dot(state)
         b = Fg - system.M.dot(ha) - system.C.dot(hv)
-        u = U.copy()
+        # Newton starts from the constant-acceleration prediction (as the wheel solve of
+        # the vehicle FMU does): the springs in contact there are usually those of the
+        # solution, so that the second iterate is accepted.
+        u = self._predict.dot(state)  # U + dt V + dt^2/2 Acc
         # With several vehicles, one wholly off the span is decoupled from the rest: it
         # steps on its own (its subsystem's step on the rigid road), and its rows are
         # held fixed in Newton, so that it changes nothing of the others' iteration.
