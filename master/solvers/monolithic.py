@@ -282,6 +282,7 @@ class MonolithicStepper(Stepper):
         n_all = nv + m
         # Fortran order: LAPACK factors it in place, without a transposed copy.
         self._J = np.empty((n_all, n_all), order="F")
+        self._A_F = np.asfortranarray(self.A)  # copied into J each iteration
         # A lone quarter car's rows [e_wheel; B] on (u_t, q), and a last row and column
         # that carry the right-hand side through the same product.
         self._Bx = np.zeros((5, 2 + m))
@@ -394,7 +395,7 @@ class MonolithicStepper(Stepper):
         car, whose wheel row sits next to the modes, takes the four rows
         ``[e_wheel; B]`` and one 4 x 4 block instead (fewer, larger products).
         """
-        A, c0, nv = self.A, self.nm.c0, self.system.nv
+        A, A_F, c0, nv = self.A, self._A_F, self.nm.c0, self.system.nv
         active = [(track, d, track.point.dof, track.point.velocity)
                   for track, d in zip(self.tracks, data, strict=True)
                   if track.point.index not in apart]
@@ -406,8 +407,8 @@ class MonolithicStepper(Stepper):
             Bx_aug = self._Bx
             Bx_aug[1:4, 1:-1] = active[0][1].B
             Bx = Bx_aug[:4, :-1]
-            BxT = Bx[:3].T
-            J_sub = self._J[iw:, iw:]
+            Bx3 = Bx[:3]
+            J_subT = self._J.T[iw:, iw:]
             known = Bx.dot(hv[iw:]).tolist()  # hv of the wheel, B hv of the modes
             known_wheels = known[:1]
             known = known[1:]
@@ -461,12 +462,13 @@ class MonolithicStepper(Stepper):
                     loads.append(Fz)
                     tangent_list.append(tangent)
                 sums.append((track.point.index, Fz, kz, F0, F1, tangent))
-            np.copyto(J, A)
+            np.copyto(J, A_F)
             R = b - A.dot(u)  # minus the residual: the right-hand side of J du = -R
             if lone:
-                update = BxT.dot(CM.dot(Bx_aug))
-                J_sub += update[:, :-1]
-                R[iw:] -= update[:, -1]
+                # Transposed, so that the rows added are the Fortran-ordered J's columns.
+                update = CM.dot(Bx_aug).T.dot(Bx3)
+                J_subT += update[:-1]
+                R[iw:] -= update[-1]
             elif n_act:
                 GB = G.dot(B)
                 Jqq += BT.dot(GB)
