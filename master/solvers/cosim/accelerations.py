@@ -119,12 +119,13 @@ class IQNILS(Acceleration):
         k = min(self._count, self._rank + 1)
         if k == 0:
             return x + self.initial_relaxation * r
-        # Least squares in scaled units: the coupling data mix metres, radians and rates.
-        alpha = self._least_squares(V[:, :k] / scale[:, None], -r / scale)
+        # Least squares in scaled units (the coupling data mix metres, radians and rates),
+        # for -alpha: the solve is linear in the right-hand side, so this is exact.
+        alpha = self._least_squares(V[:, :k] / scale[:, None], r / scale)
         if alpha is None:
             return x + self.initial_relaxation * r
         self._rank = alpha.size
-        return x_tilde + W[:, :alpha.size] @ alpha
+        return x_tilde - W[:, :alpha.size] @ alpha
 
     def _least_squares(self, V: np.ndarray, b: np.ndarray) -> np.ndarray | None:
         """``argmin |V[:, :k] alpha - b|`` for the most columns ``k`` (newest first) that
