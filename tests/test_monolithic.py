@@ -222,13 +222,22 @@ def test_exact_patch_is_the_linear_patch_for_nsst():
     road = harmonic_road()
     lin = solve_monolithic(scenario(stop_time=0.3), road)
     exact = solve_monolithic(scenario(stop_time=0.3, patch="exact"), road)
-    # The same equations, assembled two ways (the linear patch by its rank-2 form):
-    # equal to rounding, within the Newton tolerance (1e-13 m, times a0 = 4e6 in the
-    # accelerations).
+    # The same equations, assembled two ways (the linear patch by its rank-2 form): the
+    # same discrete quantities, and the solutions apart by no more than Newton's
+    # tolerance on the displacements, times what turns a displacement into each other
+    # column (Newmark's c0 and a0, the tire's k_t).
+    dt = lin.scenario.simulation.dt
+    tol = monolithic.NEWTON_TOL
+    bounds = {"u_v": tol, "u_t": tol, "w_mid": tol, "w_contact": tol,
+              "v_v": 2 / dt * tol, "v_t": 2 / dt * tol, "v_mid": 2 / dt * tol,
+              "a_v": 4 / dt**2 * tol, "a_t": 4 / dt**2 * tol, "a_mid": 4 / dt**2 * tol,
+              "Fz": lin.scenario.tire.k_t * tol, "Fz_bridge": lin.scenario.tire.k_t * tol}
     for name, col in lin.columns.items():
-        np.testing.assert_allclose(exact[name], col, rtol=0, atol=1e-10 * np.abs(col).max(),
-                                   err_msg=name)
-    np.testing.assert_array_equal(exact["newton_iterations"], lin["newton_iterations"])
+        if name in bounds:
+            np.testing.assert_allclose(exact[name], col, rtol=0, atol=bounds[name],
+                                       err_msg=name)
+        else:  # t, x, Fx, My, the stiffness, the springs in contact, Newton's iterations
+            np.testing.assert_array_equal(exact[name], col, err_msg=name)
 
 
 def test_linear_patch_close_to_exact_patch():

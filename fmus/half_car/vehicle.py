@@ -12,7 +12,7 @@ import numpy as np
 
 from ..common.errors import ConvergenceError, ModelError
 from ..common.newmark import Newmark
-from ..vehicle_tire.vehicle import BridgeKinematics, Footprint, VehicleOutputs
+from ..vehicle_tire.vehicle import BridgeKinematics, Footprint, VehicleOutputs, check_travel
 from ..vehicle_tire.wheel import NEWTON_TOL, WheelSolver
 from .half_car import HalfCar
 
@@ -28,12 +28,7 @@ class HalfCarTire:
 
     def __init__(self, car: HalfCar, footprints: tuple[Footprint, Footprint], speed: float,
                  x_start: float = 0.0, direction: int = 1):
-        if not (np.isfinite(speed) and speed > 0):
-            raise ModelError(f"speed must be > 0, got {speed!r}")
-        if not np.isfinite(x_start):
-            raise ModelError(f"x_start must be finite, got {x_start!r}")
-        if direction not in (1, -1):
-            raise ModelError(f"direction must be +1 or -1, got {direction!r}")
+        check_travel(speed, x_start, direction)
         self.car = car
         self.footprints = tuple(footprints)
         self.contacts = tuple(f.contact for f in self.footprints)

@@ -32,6 +32,16 @@ def direction_sign(direction: str) -> int:
     return DIRECTIONS[direction]
 
 
+def check_travel(speed: float, x_start: float, direction: int) -> None:
+    """Raise unless a vehicle's speed, start position and direction sign are valid."""
+    if not (np.isfinite(speed) and speed > 0):
+        raise ModelError(f"speed must be > 0, got {speed!r}")
+    if not np.isfinite(x_start):
+        raise ModelError(f"x_start must be finite, got {x_start!r}")
+    if direction not in (1, -1):
+        raise ModelError(f"direction must be +1 or -1, got {direction!r}")
+
+
 @dataclass(slots=True)
 class BridgeKinematics:
     """Bridge deflection, slope and their total rates at the contact centre."""
@@ -55,7 +65,6 @@ class Footprint:
         # footprint wholly on or wholly off the bridge (no per-step allocation).
         n = contact.n
         self._flat = _frozen(np.zeros((2, n)))
-        self._zero = self._flat[0]
         self._all_on = _frozen(np.ones(n, dtype=bool))
         self._all_off = _frozen(np.zeros(n, dtype=bool))
         self._cells = None if road is None else road.cells(contact.xi)
@@ -104,6 +113,17 @@ class Footprint:
         """Whether the roughness at centre ``x_c`` is sampled ahead already."""
         return x_c in self._ahead and velocity == self._ahead_velocity
 
+    def roughness_along(self, centres: np.ndarray, velocity: float
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`roughness` at each of the contact centres ``centres``, as rows of two
+        (steps, n) arrays: the same arithmetic, element by element."""
+        if self.road is None:
+            zero = np.zeros((centres.size, self.contact.n))
+            return zero, zero
+        r, slope = self.road.sample(centres[:, None] + self.contact.xi,
+                                    1 if velocity > 0 else -1)
+        return r, velocity * slope
+
     def sample_ahead(self, centres: np.ndarray, velocity: float) -> None:
         """Sample the roughness under the springs for each of the coming steps' contact
         centres ``centres`` at once (:meth:`roughness` of each, the same arithmetic on a
@@ -111,11 +131,8 @@ class Footprint:
         sampling of a block costs a step about what one footprint's sampling did."""
         if self.road is None:
             return
-        r, slope = self.road.sample(centres[:, None] + self.contact.xi,
-                                    1 if velocity > 0 else -1)
         block = np.empty((centres.size, 2, self.contact.n))
-        block[:, 0] = r
-        np.multiply(slope, velocity, out=block[:, 1])
+        block[:, 0], block[:, 1] = self.roughness_along(centres, velocity)
         block.setflags(write=False)
         self._block = block
         self._ahead = {x: m for m, x in enumerate(centres.tolist())}
@@ -220,12 +237,7 @@ class VehicleTire:
         x_start: float = 0.0,
         direction: int = 1,
     ):
-        if not (np.isfinite(speed) and speed > 0):
-            raise ModelError(f"speed must be > 0, got {speed!r}")
-        if not np.isfinite(x_start):
-            raise ModelError(f"x_start must be finite, got {x_start!r}")
-        if direction not in (1, -1):
-            raise ModelError(f"direction must be +1 or -1, got {direction!r}")
+        check_travel(speed, x_start, direction)
         self.car = car
         self.footprint = footprint
         self.contact = footprint.contact

@@ -10,8 +10,9 @@ instead evaluates the beam under every spring, so the patch error can be measure
 Where a spring touches down with a positive compression rate its force jumps
 (MODEL.md section 4); if a step's solution sits on such a jump, Newton cycles
 between the two sides. With the linear patch that step is then solved by a block
-iteration that reaches the solution of the law's closed graph (docs/MODEL.md,
-"Choices beyond the model"); Newton stays the method of every other step.
+iteration that reaches the solution of the law's closed graph (:mod:`.touchdown`;
+docs/MODEL.md, "Choices beyond the model"); Newton stays the method of every other
+step. The linear patch's per-step data and spring sums are :mod:`.patch`.
 """
 
 from __future__ import annotations
@@ -35,9 +36,10 @@ from cbv_cosim.results.data import (
 )
 from cbv_cosim.roughness import per_vehicle
 from cbv_cosim.scenario import Scenario
-from cbv_cosim.solvers.bodies import Body, Point, build_bodies
+from cbv_cosim.solvers.bodies import Body, build_bodies
 from cbv_cosim.solvers.driver import Progress, Stepper, integrate, iteration_figures
 from cbv_cosim.solvers.patch import PointTrack
+from cbv_cosim.solvers.touchdown import BlockStep, NewmarkSystem, newton_cycles
 from cbv_cosim.system import (
     System,
     coupled_system,
@@ -49,12 +51,6 @@ from cbv_cosim.vehicle_tire.vehicle import BridgeKinematics, Footprint, VehicleO
 
 NEWTON_TOL = 1e-13  # on every displacement unknown (m; modal coordinates in m too)
 NEWTON_MAX_ITER = 60
-# Fallback at a touchdown: the modal iterate (which fixes the four interface
-# kinematics) must change by at most this, relative, between block iterations.
-BLOCK_TOL = 1e-13
-BLOCK_MAX_ITER = 300
-
-
 def build_models(system: System, roads) -> tuple[list[Body], ModalBeam]:
     """The physics objects of a coupled system: each vehicle (:class:`Body`, with its
     tire contact points) and the beam, from the parameters its FMU instances would be
@@ -63,142 +59,6 @@ def build_models(system: System, roads) -> tuple[list[Body], ModalBeam]:
     b = bridge.parameters
     beam, _ = make_beam(b)  # the FMU's beam: sines, FE or a modes file (MODEL.md 2, 13)
     return build_bodies(system, roads), beam
-
-
-class NewmarkSystem:
-    """The monolithic system's matrices: each vehicle's DOFs in turn (a quarter car's
-    ``[u_v, u_t]``, a half car's ``[u_b, theta, u_t1, u_t2]``), then the modal
-    coordinates ``q`` (from index ``nv``)."""
-
-    def __init__(self, bodies: list[Body], beam: ModalBeam, patch: str = "linear"):
-        if patch not in ("linear", "exact"):
-            raise ValueError(f"patch must be 'linear' or 'exact', got {patch!r}")
-        self.bodies, self.beam, self.patch = bodies, beam, patch
-        self.points = [p for body in bodies for p in body.points]
-        m = beam.n_modes
-        self.nv = nv = sum(body.size for body in bodies)
-        n = nv + m
-        self.M = np.zeros((n, n))
-        self.C = np.zeros((n, n))
-        self.K = np.zeros((n, n))
-        self.Fg = np.zeros(n)
-        for body in bodies:
-            d, car = body.dofs, body.physics
-            self.M[d, d], self.C[d, d], self.K[d, d] = car.mass, car.damping, car.stiffness
-            self.Fg[d] = car.gravity
-        idx = np.arange(nv, n)
-        self.M[idx, idx] = beam.modal_mass
-        self.C[idx, idx] = beam.modal_damping
-        self.K[idx, idx] = beam.modal_stiffness
-
-    def patch_matrices(self, point: Point, x_c: float) -> tuple[np.ndarray, np.ndarray]:
-        """``P = dh_i/dq`` and ``Pd = dh_i'/dq`` (the convective part) at contact ``x_c``.
-
-        Linear patch: ``h_i = w(x_c) + w'(x_c) xi_i`` on the bridge (MODEL.md
-        section 8); exact: ``h_i = w(x_c + xi_i)``. In both ``dh_i'/dq' = P``.
-        """
-        xi = point.contact.xi
-        on = point.footprint.on_bridge(x_c)[:, None]
-        v = point.velocity
-        if self.patch == "linear":
-            phi, dphi, ddphi = self.beam.shapes(x_c)
-            P = on * (phi + xi[:, None] * dphi)
-            Pd = on * (v * (dphi + xi[:, None] * ddphi))
-        else:
-            phi, dphi, _ = self.beam.shapes(x_c + xi)
-            P = on * phi
-            Pd = on * (v * dphi)
-        return P, Pd
-
-
-def _newton_cycles(du: np.ndarray, du_prev: np.ndarray | None) -> bool:
-    """Whether Newton's last two corrections undo each other: the two-cycle of Newton
-    across a jump of the spring law (each side's linearization points to the other)."""
-    if du_prev is None:
-        return False
-    size = float(np.max(np.abs(du)))
-    return size > 0.0 and float(np.max(np.abs(du + du_prev))) <= 0.1 * size
-
-
-class _BlockStep:
-    """One step solved by blocks, vehicles then bridge, on the linear patch (MODEL.md
-    section 8): the fallback where Newton cycles across a touchdown jump.
-
-    The vehicle block is each vehicle's own step (:meth:`VehicleTire.step`, or the
-    half car's), the safeguarded scalar solve that takes the closed graph of the
-    spring law where it jumps, against the bridge kinematics at each contact centre
-    of the current modal iterate (the four values per contact the co-simulation
-    exchanges). The bridge block is the exact solve of the decoupled modal rows under
-    the resulting ``(Fz_bridge, My)`` of all contacts. It is the Gauss-Seidel fixed
-    point of an implicit co-simulation step, relaxed by a fixed
-    ``omega = 1/(1 + rho)``: ``rho`` bounds the loop gain, summed over the contacts:
-    each wheel's dynamic stiffness ``S`` (the most the vehicle can answer a road
-    displacement with, when a touching spring pins the wheel to the road) plus four
-    times the tire's tangent stiffness (the springs around it), times the largest
-    modal compliance under one of its springs. The vehicles' answers are monotone
-    and the bridge's compliance symmetric positive, so (up to the small convective
-    terms of the rates) the block map's gain lies in ``[-rho_true, 0]``; the relaxed
-    map then contracts for any ``rho_true < 2 rho + 1``, without a line search or a
-    Jacobian. Its fixed point is the step's closed-graph solution, unique because
-    the system is monotone.
-    """
-
-    def __init__(self, system: NewmarkSystem, A: np.ndarray, dt: float):
-        self.system, self.dt = system, dt
-        self.nv = system.nv
-        self.A_q = np.diag(A)[self.nv:].copy()
-        self.S = [s for body in system.bodies for s in body.wheel_stiffnesses(dt)]
-        self.c0 = Newmark(dt).c0
-
-    def solve(self, i: int, U, V, Acc, hv: np.ndarray, b: np.ndarray, q: np.ndarray,
-              patches: list, tangents: list[float]):
-        """The step-end ``u`` (vehicles then modes), each contact's outputs and the
-        number of block iterations; ``q`` starts the iteration, ``patches`` holds each
-        contact's ``(x_c, P)``, ``tangents`` each tire's tangent stiffness
-        ``-dFz/du_t - c0 dFz/dv_t`` near the solution."""
-        dt, c0, nv, beam = self.dt, self.c0, self.nv, self.system.beam
-        t = i * dt
-        bodies, points = self.system.bodies, self.system.points
-        starts = []
-        for body in bodies:
-            body.set_state(i, dt, U, V, Acc, None)
-            starts.append(body.vehicle.get_state())
-        shapes = [beam.shapes(x_c) for x_c, _ in patches]
-        b_q, hv_q, A_q = b[nv:], hv[nv:], self.A_q
-        rho = 0.0
-        for S, tangent, (_, P) in zip(self.S, tangents, patches, strict=True):
-            compliance = float(np.max((P * P) @ (1.0 / A_q))) if P.any() else 0.0
-            rho += (S + 4.0 * tangent) * compliance
-        omega = 1.0 / (1.0 + rho)
-        for k in range(1, BLOCK_MAX_ITER + 1):
-            q_rate = c0 * q + hv_q
-            kinematics = []
-            for point, (phi, dphi, ddphi) in zip(points, shapes, strict=True):
-                velocity = point.velocity
-                slope = float(dphi @ q)
-                kinematics.append(BridgeKinematics(
-                    w=float(phi @ q), slope=slope,
-                    w_rate=float(phi @ q_rate) + velocity * slope,
-                    slope_rate=float(dphi @ q_rate) + velocity * float(ddphi @ q),
-                ))
-            outs = []
-            for body, start in zip(bodies, starts, strict=True):
-                if k > 1:
-                    body.vehicle.set_state(start)
-                outs += body.step(dt, [kinematics[p.index] for p in body.points])
-            q_new = b_q
-            for (phi, dphi, _), out in zip(shapes, outs, strict=True):
-                q_new = q_new - phi * out.Fz_bridge - dphi * out.My
-            q_new = q_new / A_q
-            change = float(np.max(np.abs(q_new - q)))
-            if change <= BLOCK_TOL * float(np.max(np.abs(q_new))):
-                # The bridge rows hold exactly under the load the vehicles report.
-                return np.concatenate((*(body.vehicle.u for body in bodies), q_new)), outs, k
-            q = q + omega * (q_new - q)
-        raise ConvergenceError(
-            f"monolithic block iteration at a touchdown did not converge at t = {t:.9g} s "
-            f"(last modal change {change:.3g} m)", t
-        )
 
 
 def _contact_row(forces, on: np.ndarray, footprint: Footprint) -> tuple:
@@ -237,7 +97,7 @@ class MonolithicStepper(Stepper):
     """One Newmark step of the whole system, by Newton on the full Jacobian.
 
     A step where Newton cycles across a touchdown jump of the spring law is, with
-    the linear patch, solved by :class:`_BlockStep` instead (``fallback_steps``
+    the linear patch, solved by :class:`~.touchdown.BlockStep` instead (``fallback_steps``
     counts them). With ``patch = "exact"`` the beam under each spring does not reduce
     to the four interface values the block iteration exchanges: there such a step
     raises :class:`ConvergenceError` naming its time, like any step that does not
@@ -269,7 +129,7 @@ class MonolithicStepper(Stepper):
         self.nm = Newmark(self.dt)
         sys_ = self.system
         self.A = self.nm.a0 * sys_.M + self.nm.c0 * sys_.C + sys_.K
-        self.block = _BlockStep(sys_, self.A, self.dt) if self.patch == "linear" else None
+        self.block = BlockStep(sys_, self.A, self.dt) if self.patch == "linear" else None
         self.fallback_steps = 0
         m, nv = self.beam.n_modes, sys_.nv
         # Sensor and contact-centre readings in one product per step.
@@ -354,7 +214,7 @@ class MonolithicStepper(Stepper):
         newton = self._newton_linear if self.tracks is not None else self._newton_exact
         u, rows, it, du, du_prev, tangents = newton(t, u, hv, b, data, apart, held)
         if rows is None:
-            if self.block is None or not _newton_cycles(du, du_prev):
+            if self.block is None or not newton_cycles(du, du_prev):
                 raise ConvergenceError(
                     f"monolithic Newton iteration did not converge at t = {t:.9g} s "
                     f"(last correction {np.max(np.abs(du)):.3g} m)", t

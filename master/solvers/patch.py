@@ -107,14 +107,8 @@ class PointTrack:
         xi = self.contact.xi
         t = np.arange(i, i + BLOCK_STEPS) * self.dt
         x_c = p.body.x_start + p.velocity * t + p.offset
+        r, r_rate = footprint.roughness_along(x_c, p.velocity)
         xs = x_c[:, None] + xi
-        road = footprint.road
-        if road is None:
-            r = np.zeros_like(xs)
-            r_rate = r
-        else:
-            r, slope = road.sample(xs, 1 if p.velocity > 0 else -1)
-            r_rate = p.velocity * slope
         on = (xs >= 0.0) & (xs <= footprint.bridge_length)
         self._full = on.all(axis=1).tolist()
         self._any = on.any(axis=1).tolist()
